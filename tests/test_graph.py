@@ -184,7 +184,8 @@ def test_transitions_respect_clip_rules(syn):
     assert np.all(db.idle[g.dst] | first[g.dst]), "a transition lands in the middle of a clip"
     endpoint = first[g.dst] | last[g.src]
     assert np.all(g.cost[~endpoint] <= GraphConfig().threshold + 1e-12)
-    assert np.all(g.cost[endpoint] <= GraphConfig().endpoint_threshold + 1e-12)
+    cfg = GraphConfig()
+    assert np.all(g.cost[endpoint] <= max(cfg.endpoint_threshold, cfg.rescue_threshold) + 1e-12)
     take = np.repeat(np.arange(len(db.take_start)), db.take_stop - db.take_start)
     same = take[g.src] == take[g.dst]
     assert np.all(np.abs(g.dst[same] - (g.src[same] + 1)) >= GraphConfig().min_jump)
@@ -374,3 +375,29 @@ def test_real_graph_structure(real):
         if t["synthetic"]:
             a = g.alive[t["start"]:t["stop"]]
             assert a.all() or not a.any()
+
+
+def test_real_graph_connects_every_attack_and_every_reaction_that_stays_up(real):
+    """Every event clip whose frames no other clip shares is in the graph; hit reactions that
+    end on the floor are entered and never left (terminal).  Before the rescue pass 45 of the 243
+    clips were out: two of the three kicks, every upward slash, most low and medium reactions."""
+    db, g = real
+    cfg = GraphConfig()
+    owner = np.zeros(db.n_frames, int)
+    for c in range(len(db.clips)):
+        owner[db.clip_start[c]:db.clip_stop[c]] += 1
+    for c, rec in enumerate(db.clips):
+        if rec["verb"] == "idle" or db.clip_stop[c] <= db.clip_start[c]:
+            continue
+        shared = owner[db.clip_start[c]:db.clip_stop[c]].max() > 1
+        lying = db.root_positions[db.clip_stop[c] - 1, 1] < cfg.lying_hips_height
+        if lying:
+            assert g.clip_terminal[c] and not g.clip_alive[c], rec["id"]
+        elif not shared:
+            assert g.clip_alive[c], f"{rec['id']} is not connected to the motion graph"
+    for verb in ("punch", "kick", "slash"):
+        for role in ("active", "responsive"):
+            n = sum(1 for c, r in enumerate(db.clips) if r["verb"] == verb and r["role"] == role and g.clip_alive[c])
+            assert n >= 1, f"no {role} {verb} clip can be entered and left"
+    # rescue transitions stay under their bound; the idle ones under the idle threshold
+    assert g.cost.max() <= cfg.rescue_threshold + 1e-9

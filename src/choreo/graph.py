@@ -89,7 +89,7 @@ from .ground import Transform2D, compose, from_ground, inverse, to_ground
 from .rotations import IDENTITY, qconj, qmul, qslerp
 from .skeleton import Motion, forward_kinematics
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 5
 
 #: Default joint weights: every canonical joint 1, the five ``_End`` leaves 0.5 (their motion is
 #: mostly their parent's).  Normalized to sum to 1 when used.
@@ -123,6 +123,19 @@ class GraphConfig:
     endpoint_threshold: float = 0.2
     #: Endpoint transitions kept per clip start and per clip end.
     endpoint_matches: int = 6
+    #: Largest cost of a *rescue* transition (:func:`_rescue`): after pruning, the first frame
+    #: of a clip still outside the graph is matched against the frames left alive (and its last
+    #: frame likewise, unless it ends lying on the floor), the best match per take under this
+    #: bound.  The endpoint matches above are chosen before pruning, and the best ones are
+    #: often other unconnected clips (synthetic reactions share their standing poses), so a
+    #: clip could stay out although a good alive match exists; a few attacks captured in a
+    #: stance of their own (Bandai's upward slashes, the boxer's combinations) start or end
+    #: 0.21-0.26 m from any alive pose.  0 switches rescue off.
+    rescue_threshold: float = 0.26
+    #: Rounds of rescue (each can connect clips through clips the previous round connected).
+    rescue_rounds: int = 2
+    #: A clip whose last frame has the hips lower than this (m) ends on the floor: never left.
+    lying_hips_height: float = 0.5
     #: Frames compared around a transition (Lee et al. 2002 use a small window).
     window: int = 5
     #: Seconds that turn a joint velocity into a length: ``|dv| * velocity_time`` metres
@@ -175,7 +188,7 @@ class GraphConfig:
         non-negative velocity part, so ``pose_jump <= threshold * sqrt(window)`` -- with the
         larger :attr:`endpoint_threshold` for transitions into or out of an event clip.
         """
-        return float(max(self.threshold, self.endpoint_threshold) * np.sqrt(self.window))
+        return float(max(self.threshold, self.endpoint_threshold, self.rescue_threshold) * np.sqrt(self.window))
 
     def weights(self, names: tuple[str, ...]) -> np.ndarray:
         """Normalized joint weights ``(J,)`` in the order of ``names``."""
@@ -585,6 +598,21 @@ def build_graph(db, config: GraphConfig = GraphConfig()) -> MotionGraph:
     order = np.lexsort((cand_b, cand_a))
     src, dst, cost = cand_a[order], cand_b[order], np.sqrt(d2[order])
     alive, core = _prune(N, roles, np.asarray(db.idle, bool), src, dst)
+    for _ in range(config.rescue_rounds if config.rescue_threshold > 0 else 0):
+        ra, rb, rt = _rescue(ext, roles, take, db, alive, config)
+        if not len(ra):
+            break
+        r2 = _exact_distance(ext, ra, rb, offsets)
+        keep = r2 <= rt ** 2
+        known = set(zip(src.tolist(), dst.tolist()))
+        keep &= np.array([(a, b) not in known for a, b in zip(ra.tolist(), rb.tolist())], bool)
+        if not keep.any():
+            break
+        src, dst = np.concatenate([src, ra[keep]]), np.concatenate([dst, rb[keep]])
+        cost = np.concatenate([cost, np.sqrt(r2[keep])])
+        order = np.lexsort((dst, src))
+        src, dst, cost = src[order], dst[order], cost[order]
+        alive, core = _prune(N, roles, np.asarray(db.idle, bool), src, dst)
     ok = db.clip_stop > db.clip_start
     clip_alive = ok & alive[np.minimum(db.clip_start, max(N - 1, 0))] if N else ok
     clip_terminal = _terminal_clips(db, roles, alive, clip_alive, src, dst)
@@ -676,6 +704,73 @@ def _endpoint_candidates(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, 
     if not out_a:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     return np.concatenate(out_a).astype(np.int64), np.concatenate(out_b).astype(np.int64)
+
+
+def _rescue(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, db, alive: np.ndarray,
+            config: GraphConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rescue transitions ``(a, b, bound)`` between clip endpoints and the frames pruning left
+    alive (:attr:`GraphConfig.rescue_threshold`).
+
+    Entries onto every clip's first frame and exits from its last frame (unless the hips end
+    below :attr:`GraphConfig.lying_hips_height`), the best per take and the
+    :attr:`GraphConfig.endpoint_matches` best overall, on the windowed features:
+
+    - from / to alive *idle* frames, under :attr:`GraphConfig.rescue_threshold` for a clip
+      outside the graph and :attr:`GraphConfig.endpoint_threshold` for one inside it.  The
+      endpoint matches, chosen before pruning, mostly join clips to other clips' endpoints
+      (the Bandai takes start and end near a neutral stance) or to frames pruning removed, and
+      a connecting path runs through idle frames only: an attack whose end reaches no idle
+      frame leads nowhere within a path's time limit;
+    - for a clip outside the graph, also from / to alive clip endpoints (rescue bound).
+
+    ``bound`` is the threshold of each; the caller re-measures exactly and applies it.
+    """
+    empty = np.zeros(0, np.int64)
+    ok = np.flatnonzero(db.clip_stop > db.clip_start)
+    if not len(ok):
+        return empty, empty, np.zeros(0)
+    dead = ~alive[db.clip_start[ok]]
+    lying = np.asarray(db.root_positions)[db.clip_stop[ok] - 1, 1] < config.lying_hips_height
+    idle = np.asarray(db.idle, bool)
+    offsets = config.offsets
+    out_a, out_b, out_t = [], [], []
+
+    def match(fixed: np.ndarray, other: np.ndarray, bound: np.ndarray, as_dst: bool) -> None:
+        if not len(fixed) or not len(other):
+            return
+        if as_dst:  # other -> fixed compares frames other + 1 + o with fixed + o
+            A, B = _windowed(ext, other + 1, other, offsets), _windowed(ext, fixed, fixed, offsets)
+        else:  # fixed -> other compares fixed + 1 + o with other + o
+            A, B = _windowed(ext, other, other, offsets), _windowed(ext, fixed + 1, fixed, offsets)
+        nb = np.sum(B * B, 1)
+        D = np.concatenate([np.maximum(np.sum(a * a, 1)[:, None] + nb[None, :] - 2.0 * (a @ B.T), 0.0)
+                            for a in (A[i:i + 8192] for i in range(0, len(A), 8192))])
+        D = np.where(take[other][:, None] == take[fixed][None, :], np.inf, D)
+        lim = (bound * 1.05) ** 2  # float32 slack; the exact distance decides
+        for k, f in enumerate(fixed):
+            col = D[:, k]
+            cand = np.flatnonzero(col <= lim[k])
+            if not len(cand):
+                continue
+            order = cand[np.argsort(col[cand], kind="stable")]
+            _, firsts = np.unique(take[other][order], return_index=True)
+            pick = other[order[np.sort(firsts)][: config.endpoint_matches]]
+            out_a.append(pick if as_dst else np.full(len(pick), f))
+            out_b.append(np.full(len(pick), f) if as_dst else pick)
+            out_t.append(np.full(len(pick), bound[k]))
+
+    for frames, is_dead, as_dst in ((db.clip_start[ok], dead, True),
+                                    (db.clip_stop[ok][~lying] - 1, dead[~lying], False)):
+        frames, first = np.unique(frames, return_index=True)
+        is_dead = is_dead[first]
+        may = roles.src_ok if as_dst else roles.dst_ok
+        bound = np.where(is_dead, config.rescue_threshold, config.endpoint_threshold)
+        match(frames, np.flatnonzero(alive & may & idle), bound, as_dst)
+        match(frames[is_dead], np.flatnonzero(alive & may & ~idle), bound[is_dead], as_dst)
+    if not out_a:
+        return empty, empty, np.zeros(0)
+    return (np.concatenate(out_a).astype(np.int64), np.concatenate(out_b).astype(np.int64),
+            np.concatenate(out_t))
 
 
 def _run_ids(ok: np.ndarray, boundary: np.ndarray, take: np.ndarray) -> np.ndarray:
