@@ -6,7 +6,7 @@ version: 1
 name: movie
 description: >-
   Tony points at Boris; Boris yells back. Tony punches him in the head, Boris kicks him in the
-  stomach, Tony punches him in the chest. Boris throws a bottle at Tony, who catches it and waves it
+  stomach, Tony punches him in the head again. Boris throws a bottle at Tony, who catches it and waves it
   off. Boris slashes at Tony's chest; Tony jumps back. Boris answers with a shout and punches Tony in
   the head, and Tony knocks him down.
 characters: [Tony, Boris]
@@ -15,7 +15,7 @@ events:
   - {id: yell, verb: call, subjects: [Boris]}
   - {id: punch_1, verb: punch, subjects: [Tony], objects: [Boris], phrases: {body_part: head, strength: medium}}
   - {id: kick_1, verb: kick, subjects: [Boris], objects: [Tony], phrases: {body_part: stomach}}
-  - {id: punch_2, verb: punch, subjects: [Tony], objects: [Boris], phrases: {body_part: chest}}
+  - {id: punch_2, verb: punch, subjects: [Tony], objects: [Boris], phrases: {body_part: head}}   # every punch we have lands on the head
   - {id: bottle, verb: throw, subjects: [Boris], objects: [Tony]}
   - {id: shrug, verb: wave, subjects: [Tony]}
   - {id: slash_1, verb: slash, subjects: [Boris], objects: [Tony], phrases: {body_part: chest, strength: low}}
