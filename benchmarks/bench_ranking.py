@@ -32,6 +32,7 @@ def main() -> int:
     ap.add_argument("--from", dest="reuse", action="append", default=[], help="NAME=DIR of existing candidates")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     ap.add_argument("--only", action="append", default=None, help="example names to run")
+    ap.add_argument("--workers", type=int, default=2, help="processes for generation (the candidates do not depend on it)")
     args = ap.parse_args()
 
     from choreo import config
@@ -58,8 +59,8 @@ def main() -> int:
             scene = load_scene(examples / f"{name}.yaml", vocab)
             try:
                 t = time.perf_counter()
-                result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed)
-                print(f"generated {args.n} candidates in {time.perf_counter() - t:.1f} s")
+                result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed, workers=args.workers)
+                print(f"generated {args.n} candidates in {time.perf_counter() - t:.1f} s ({args.workers} workers)")
             except SynthesisError as e:
                 print(f"cannot be generated from this database: {e}")
                 continue

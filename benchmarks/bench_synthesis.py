@@ -38,6 +38,7 @@ def main() -> int:
     ap.add_argument("--samples", default="1,100,1000,10000,100000")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-table3", action="store_true")
+    ap.add_argument("--workers", type=int, default=2, help="processes for generation (baseline: 1 worker, same run)")
     args = ap.parse_args()
 
     from choreo import config

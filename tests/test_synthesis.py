@@ -365,6 +365,21 @@ def test_same_seed_same_bytes_and_candidates_do_not_depend_on_n(real, tmp_path):
     assert not np.array_equal(other.path, full.path[:2])
 
 
+
+def test_candidates_do_not_depend_on_the_number_of_workers(real, tmp_path):
+    db, graph, paths = real
+    scene = _scene(real, TRIO)
+    config = SynthesisConfig(samples_per_cycle=300)
+    one = generate(scene, db, graph, paths, n=5, seed=4, config=config, workers=1)
+    two = generate(scene, db, graph, paths, n=5, seed=4, config=config, workers=2)
+    a, b = write(one, tmp_path / "one"), write(two, tmp_path / "two")
+    assert hashlib.sha256((a / "candidates.npz").read_bytes()).digest() == \
+        hashlib.sha256((b / "candidates.npz").read_bytes()).digest()
+    assert one.metrics == two.metrics
+    assert two.info["workers"] == 2 and one.info["workers"] == 1
+    with pytest.raises(ValueError, match="workers"):
+        generate(scene, db, graph, paths, n=2, seed=4, config=config, workers=0)
+
 def test_idle_bridge_connects_events_without_a_direct_path():
     # The bow can only be left into the idle clip, and the wave only entered from it: one idle
     # bridge node (a pseudo event) goes between them, and the scene becomes possible.

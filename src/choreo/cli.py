@@ -201,7 +201,8 @@ def _main_job(args: argparse.Namespace) -> int:
         t = time.perf_counter()
         with _bar(f"generating {scene.name}", args.n) as progress:
             try:
-                result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed, progress=progress)
+                result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed, progress=progress,
+                                  workers=args.workers)
             except SynthesisError as e:
                 _err.print(f"[yellow]{escape(spec_path.name)} cannot be generated from this database[/yellow]: "
                            f"{escape(str(e))}", soft_wrap=True, highlight=False)
@@ -333,6 +334,8 @@ def _generate(args: argparse.Namespace) -> int:
 
     if args.n < 1 or args.n > 1_000_000:
         return _fail(f"-n {args.n}: ask for between 1 and 1,000,000 candidates")
+    if not 1 <= args.workers <= 256:
+        return _fail(f"--workers {args.workers}: give between 1 and 256 processes")
     t0 = time.perf_counter()
     db, _ = _load_db(args)
     scene = _load_scene(args, db)
@@ -352,7 +355,7 @@ def _generate(args: argparse.Namespace) -> int:
 
         try:
             result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed, config=config,
-                              progress=progress)
+                              progress=progress, workers=args.workers)
         except SynthesisError as e:
             return _fail(str(e))
     out = write(result, args.out)
@@ -515,6 +518,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=int, default=0, help="random seed (same inputs and seed, same output)")
     g.add_argument("--out", type=Path, required=True, help="output folder")
     g.add_argument("--samples", type=int, default=None, help="samples per cycle (default 10,000, paper §4)")
+    g.add_argument("--workers", type=int, default=_default_workers(),
+                   help="processes sharing the candidates (default: the CPU count; the output does not depend on it)")
     g.set_defaults(func=_generate)
 
     r = sub.add_parser("rank", parents=[common], help="rank generated candidates (quality, PageRank, DivRank)")
@@ -537,8 +542,18 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("-n", type=int, default=1000, help="candidates to generate (default 1000)")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--top", type=int, default=5, help="top scenes to export (default 5)")
+    m.add_argument("--workers", type=int, default=_default_workers(), help="processes for generation (default: CPU count)")
     m.set_defaults(func=_main_job)
     return p
+
+
+def _default_workers() -> int:
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def main(argv: list[str] | None = None) -> int:

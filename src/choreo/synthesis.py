@@ -1561,7 +1561,8 @@ def _bridge_events(scene: Scene, x: str, y: str) -> Scene:
 
 
 def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
-             config: SynthesisConfig = SynthesisConfig(), progress: Progress | None = None) -> GenerateResult:
+             config: SynthesisConfig = SynthesisConfig(), progress: Progress | None = None,
+             workers: int = 1) -> GenerateResult:
     """Algorithm 1: ``n`` candidate scenes of ``scene`` (validated, :func:`choreo.spec.load_scene`)
     from database ``db``, its motion graph ``graph`` and transition table ``paths``.
 
@@ -1569,7 +1570,11 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     ``cycle_ordering`` (:func:`~choreo.eventgraph.order_cycles`), ``pruning``
     (static pruning + the per-cycle re-pruning), ``motion_selection`` (sampling, trees),
     ``motion_editing`` (:func:`choreo.editing.edit`), plus ``pseudo_nodes`` (planning them, with a
-    first cascade for the event durations), ``cascade``, ``assembly`` and ``total``.
+    first cascade for the event durations), ``cascade``, ``assembly`` and ``total`` (wall clock).
+    ``workers > 1`` shares the candidates among that many forked processes (POSIX; elsewhere
+    one); every candidate draws from its own child of the seed, so the result is the same for
+    any number of workers, and the per-candidate rows of ``timing`` (selection, assembly,
+    editing) are then summed over the workers (CPU seconds, more than the wall clock).
     Raises :class:`SynthesisError` when the scene is impossible with this database.
     """
     if n < 1:
@@ -1592,26 +1597,17 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     track_t0 = np.zeros((n, C))
     track_origin = np.zeros((n, C, 3))
     offs, dts, lens, metrics = [], [], [], []
-    children = cand_seq.spawn(n)
-    for i in range(n):
-        rng = np.random.default_rng(children[i])
-        sel = select_motions(cascade, rng, config, timing=timing, fm=fm)
-        cand = assemble_candidate(db, graph, paths, cascade, sel, config, timing)
-        node_choice[i], path[i], closure[i] = sel.node_choice, sel.path, sel.closure
-        placement[i], start_time[i] = cand.placement, cand.start_time
-        for c, tr in enumerate(cand.tracks):
-            track_t0[i, c] = tr.times[0]
-            track_origin[i, c] = cand.plans[c].origin
-            if cand.edited is not None:
-                offs.append(cand.edited.root_offsets[c].astype(np.float32))
-                dts.append((cand.edited.times[c] - tr.times).astype(np.float32))
-            else:
-                offs.append(np.zeros((tr.n_frames, 3), np.float32))
-                dts.append(np.zeros(tr.n_frames, np.float32))
-            lens.append(tr.n_frames)
-        metrics.append(_metrics(cand, cascade, config))
-        if progress:
-            progress(i + 1, n, "candidates")
+    ctx = _CandidateContext(db, graph, paths, cascade, config, fm, tuple(cand_seq.spawn(n)))
+    for i, rec in enumerate(_candidate_records(ctx, n, workers, progress)):
+        node_choice[i], path[i], closure[i] = rec.node_choice, rec.path, rec.closure
+        placement[i], start_time[i] = rec.placement, rec.start_time
+        track_t0[i], track_origin[i] = rec.track_t0, rec.track_origin
+        offs.extend(rec.offsets)
+        dts.extend(rec.dt)
+        lens.extend(len(d) for d in rec.dt)
+        metrics.append(rec.metrics)
+        for k, v in rec.timing.items():
+            timing[k] += v
     timing["total"] = time.perf_counter() - t_all
     node_clips = tuple(cascade.nodes[v].clips[node_choice[:, v]] for v in range(V))
     rank = path - _pair_lo(cascade, node_choice, node_clips)
@@ -1620,6 +1616,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
         "pseudo_nodes": int(eg.pseudo.sum()), "characters": C,
         "candidates_per_node": [int(nd.K) for nd in cascade.nodes],
         "candidates_after_pruning": [int(m.sum()) for m in cascade.masks],
+        "workers": _usable_workers(workers, n),
     }
     return GenerateResult(
         scene=full, seed=int(seed), database_key=str(db.key), config=config, fps=float(db.fps),
@@ -1631,6 +1628,98 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
         edit_dt=np.concatenate(dts) if dts else np.zeros(0, np.float32),
         track_t0=track_t0, track_origin=track_origin, metrics=tuple(metrics), timing=dict(timing), info=info,
     )
+
+
+class _CandidateContext(NamedTuple):
+    """What every candidate of one :func:`generate` call needs (shared with forked workers)."""
+
+    db: Any
+    graph: Any
+    paths: Any
+    cascade: Cascade
+    config: SynthesisConfig
+    fm: dict
+    seeds: tuple[np.random.SeedSequence, ...]
+
+
+class _Record(NamedTuple):
+    """One candidate's share of a :class:`GenerateResult` (C characters)."""
+
+    node_choice: np.ndarray
+    path: np.ndarray
+    closure: np.ndarray
+    placement: np.ndarray
+    start_time: np.ndarray
+    track_t0: np.ndarray  # (C,)
+    track_origin: np.ndarray  # (C, 3)
+    offsets: tuple[np.ndarray, ...]  # per character (F_c, 3) float32
+    dt: tuple[np.ndarray, ...]  # per character (F_c,) float32
+    metrics: dict
+    timing: dict
+
+
+def _candidate(ctx: _CandidateContext, i: int) -> _Record:
+    timing: dict[str, float] = defaultdict(float)
+    rng = np.random.default_rng(ctx.seeds[i])
+    sel = select_motions(ctx.cascade, rng, ctx.config, timing=timing, fm=ctx.fm)
+    cand = assemble_candidate(ctx.db, ctx.graph, ctx.paths, ctx.cascade, sel, ctx.config, timing)
+    offs, dts = [], []
+    for c, tr in enumerate(cand.tracks):
+        if cand.edited is not None:
+            offs.append(cand.edited.root_offsets[c].astype(np.float32))
+            dts.append((cand.edited.times[c] - tr.times).astype(np.float32))
+        else:
+            offs.append(np.zeros((tr.n_frames, 3), np.float32))
+            dts.append(np.zeros(tr.n_frames, np.float32))
+    return _Record(
+        sel.node_choice, sel.path, sel.closure, cand.placement, cand.start_time,
+        np.array([tr.times[0] for tr in cand.tracks]), np.array([p.origin for p in cand.plans], float),
+        tuple(offs), tuple(dts), _metrics(cand, ctx.cascade, ctx.config), dict(timing),
+    )
+
+
+#: The context a forked worker inherits (set just before the pool forks, cleared after).
+_WORKER_CONTEXT: _CandidateContext | None = None
+
+
+def _candidate_block(block: tuple[int, int]) -> list[_Record]:
+    assert _WORKER_CONTEXT is not None, "worker started without a generation context"
+    return [_candidate(_WORKER_CONTEXT, i) for i in range(*block)]
+
+
+def _usable_workers(workers: int, n: int) -> int:
+    import multiprocessing
+
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    return max(1, min(int(workers), n))
+
+
+def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: Progress | None):
+    """Yield the :class:`_Record` of candidates ``0 .. n-1`` in order, computed by ``workers`` processes."""
+    global _WORKER_CONTEXT
+    w = _usable_workers(workers, n)
+    if w == 1:
+        for i in range(n):
+            yield _candidate(ctx, i)
+            if progress:
+                progress(i + 1, n, "candidates")
+        return
+    import multiprocessing
+
+    size = max(1, min(25, -(-n // (4 * w))))
+    blocks = [(a, min(n, a + size)) for a in range(0, n, size)]
+    _WORKER_CONTEXT = ctx
+    try:
+        with multiprocessing.get_context("fork").Pool(w) as pool:
+            for block, records in zip(blocks, pool.imap(_candidate_block, blocks)):
+                yield from records
+                if progress:
+                    progress(block[1], n, "candidates")
+    finally:
+        _WORKER_CONTEXT = None
 
 
 def _pair_lo(cascade: Cascade, node_choice: np.ndarray, node_clips) -> np.ndarray:
