@@ -10,7 +10,7 @@ cycle (``--samples`` to choose), each with the same seed, beside the paper's num
 energies are second differences of edited root trajectories per frame (m², s²), so their
 scale differs from the paper's; the trend across sample counts is what compares.
 
-    .venv/bin/python benchmarks/bench_synthesis.py [--n 1000] [--table4-n 200] [--samples 1,100,1000,10000,100000]
+    .venv/bin/python benchmarks/bench_synthesis.py [--n 1000] [--table4-n 200] [--samples 1,100,1000,10000,100000] [--workers 2]
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-table3", action="store_true")
     ap.add_argument("--workers", type=int, default=2, help="processes for generation (baseline: 1 worker, same run)")
+    ap.add_argument("--baseline-n", type=int, default=200, help="candidates of the 1-worker baseline")
     args = ap.parse_args()
 
     from choreo import config
@@ -57,14 +58,25 @@ def main() -> int:
 
     if not args.skip_table3:
         t = time.perf_counter()
-        result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed)
+        result = generate(scene, db, pre.graph, pre.paths, n=args.n, seed=args.seed, workers=args.workers)
         wall = time.perf_counter() - t
-        print(f"\nTable 3, three_people, {args.n} candidates, 10,000 samples per cycle (wall {wall:.1f} s)")
+        print(f"\nTable 3, three_people, {args.n} candidates, 10,000 samples per cycle, {args.workers} workers "
+              f"(wall {wall:.1f} s; per-candidate rows are CPU seconds summed over the workers)")
         print(f"{'stage':<22}{'choreo s':>12}{'paper s':>12}")
         for k, v in result.timing.items():
             paper = PAPER_TABLE3.get(k)
             print(f"{k:<22}{v:>12.3f}{(f'{paper:.3f}' if paper is not None else '-'):>12}")
         print(f"{'paper total':<22}{'':>12}{334.576:>12.3f}")
+        if args.workers > 1:
+            nb = min(args.n, args.baseline_n)
+            t = time.perf_counter()
+            generate(scene, db, pre.graph, pre.paths, n=nb, seed=args.seed, workers=1)
+            base = time.perf_counter() - t
+            t = time.perf_counter()
+            generate(scene, db, pre.graph, pre.paths, n=nb, seed=args.seed, workers=args.workers)
+            par = time.perf_counter() - t
+            print(f"baseline, same run, first {nb} candidates: 1 worker {base:.1f} s ({1000 * base / nb:.0f} ms per "
+                  f"candidate), {args.workers} workers {par:.1f} s ({1000 * par / nb:.0f} ms per candidate)")
 
     print(f"\nTable 4, three_people, {args.table4_n} candidates per row (paper: 1000), mean energy per frame")
     print(f"{'samples':>8}{'all spatial':>14}{'all temporal':>14}{'top8 spatial':>14}{'top8 temporal':>14}"
@@ -72,7 +84,7 @@ def main() -> int:
     for s in [int(x) for x in args.samples.split(",")]:
         t = time.perf_counter()
         r = generate(scene, db, pre.graph, pre.paths, n=args.table4_n, seed=args.seed,
-                     config=SynthesisConfig(samples_per_cycle=s))
+                     config=SynthesisConfig(samples_per_cycle=s), workers=args.workers)
         sec = time.perf_counter() - t
         sp = np.array([m.get("spatial_energy", np.nan) for m in r.metrics], float)
         tp = np.array([m.get("temporal_energy", np.nan) for m in r.metrics], float)

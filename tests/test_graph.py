@@ -401,3 +401,57 @@ def test_real_graph_connects_every_attack_and_every_reaction_that_stays_up(real)
             assert n >= 1, f"no {role} {verb} clip can be entered and left"
     # rescue transitions stay under their bound; the idle ones under the idle threshold
     assert g.cost.max() <= cfg.rescue_threshold + 1e-9
+
+
+def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K, take):
+    """Reference for graph._blend: the jumps in order, each carrying the previous offset."""
+    from choreo.graph import _local_poses, blend_weights
+    from choreo.rotations import IDENTITY, qconj, qmul, qslerp
+
+    n = len(frames)
+    out_h, out_r = hips.copy(), rot.copy()
+    ends = np.append(jpos[1:], n)
+    prev = None
+    for k, stop in zip(jpos, ends):
+        a = int(frames[k - 1])
+        if a + 1 < db.take_stop[take[a]]:
+            sh, sr = (x[0] for x in _local_poses(db, np.array([a + 1])))
+        else:
+            h0, r0 = (x[0] for x in _local_poses(db, np.array([a])))
+            h1, r1 = (x[0] for x in _local_poses(db, np.array([max(a - 1, int(db.take_start[take[a]]))])))
+            sh, sr = 2 * h0 - h1, qmul(r0, qmul(qconj(r1), r0))
+        if prev is not None:
+            dp, dr, st = prev
+            w = blend_weights(np.array([k - st]), K)[0]
+            sh = sh + w * dp
+            sr = qmul(qslerp(np.broadcast_to(IDENTITY, dr.shape), dr, np.full(len(dr), w)), sr)
+        dp, dr = sh - hips[k], qmul(sr, qconj(rot[k]))
+        span = np.arange(k, min(stop, k + K))
+        w = blend_weights(span - k, K)
+        out_h[span] = hips[span] + w[:, None] * dp
+        d = qslerp(np.broadcast_to(IDENTITY, (len(span),) + dr.shape), np.broadcast_to(dr, (len(span),) + dr.shape),
+                   np.broadcast_to(w[:, None], (len(span), dr.shape[0])))
+        out_r[span] = qmul(d, rot[span])
+        prev = (dp, dr, int(k))
+    return out_h, out_r
+
+
+def test_vectorized_blend_matches_one_jump_at_a_time(real):
+    """Jumps close together (offsets chained), jumps off a take's end (extrapolated successor)."""
+    from choreo.graph import _blend, _local_poses, take_index
+
+    db, g = real
+    rng = np.random.default_rng(3)
+    walk = g.random_walk(rng, 900)
+    ends = db.take_stop[:40] - 1  # jumps off take ends and jumps 1-3 frames apart
+    frames = np.concatenate([walk[:300], ends[:10], walk[300:320], rng.integers(0, db.n_frames, 30), walk[320:]])
+    take = take_index(db)
+    jump = np.zeros(len(frames), bool)
+    jump[1:] = (frames[1:] != frames[:-1] + 1) | (take[frames[1:]] != take[frames[:-1]])
+    jpos = np.flatnonzero(jump)
+    assert (np.diff(jpos) < 8).sum() > 10
+    hips, rot = _local_poses(db, frames)
+    got_h, got_r = _blend(db, frames, jpos, hips, rot, 8, take)
+    ref_h, ref_r = _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, 8, take)
+    np.testing.assert_allclose(got_h, ref_h, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(got_r * ref_r, -1)), 1.0, atol=1e-12)

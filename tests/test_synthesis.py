@@ -247,23 +247,20 @@ events:
   - {id: final_bow, verb: bow, subjects: [David]}
 """
 
-SCENES = {"three_people": EXAMPLES / "three_people.yaml", "three_playable": THREE_PLAYABLE, "trio": TRIO}
+SCENES = {**{name: EXAMPLES / f"{name}.yaml" for name in ("three_people", "payback", "tournament", "movie")},
+          "three_playable": THREE_PLAYABLE, "trio": TRIO}
 
 
 @pytest.fixture(scope="module", params=sorted(SCENES))
 def generated(real, request, tmp_path_factory):
-    """50 edited candidates of a real scene (1,000 samples a cycle), written and loaded back."""
+    """50 edited candidates of a real scene (1,000 samples a cycle), written and loaded back;
+    every shipped example except the random fight, and two smaller scenes."""
     db, graph, paths = real
     scene = _scene(real, SCENES[request.param])
     config = SynthesisConfig(samples_per_cycle=1000)
-    try:
-        t = time.perf_counter()
-        result = generate(scene, db, graph, paths, n=50, seed=7, config=config)
-        seconds = time.perf_counter() - t
-    except SynthesisError as e:
-        if request.param == "three_people":
-            pytest.skip(f"the default motion graph cannot play examples/three_people.yaml yet: {e}")
-        raise
+    t = time.perf_counter()
+    result = generate(scene, db, graph, paths, n=50, seed=7, config=config, workers=2)
+    seconds = time.perf_counter() - t
     out = write(result, tmp_path_factory.mktemp(request.param))
     return scene, result, load(out), out, seconds
 

@@ -1028,46 +1028,55 @@ def blend_weights(k: np.ndarray, blend_frames: int) -> np.ndarray:
     return np.where(k < blend_frames, 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, blend_frames) / blend_frames)), 0.0)
 
 
-def _local_pose(db, f: int, take: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hips position in the ground frame ``(3,)`` and rotations ``(J, 4)`` (joint 0 relative to the
-    ground heading) of frame ``f``."""
-    hips = _to_local(db.root_positions[f][None, None, :], db.ground[f][None])[0, 0]
+def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hips position in the ground frame ``(m, 3)`` and rotations ``(m, J, 4)`` (joint 0 relative
+    to the ground heading) of frames ``f (m,)``."""
+    hips = _to_local(db.root_positions[f][:, None, :], db.ground[f])[:, 0]
     rot = np.array(db.rotations[f], dtype=float)
-    rot[0] = qmul(_yaw(np.array([-db.ground[f, 2]]))[0], rot[0])
+    rot[:, 0] = qmul(_yaw(-db.ground[f, 2]), rot[:, 0])
     return hips, rot
 
 
 def _blend(db, frames, jpos, hips, rot, K, take):
-    """Offset blending in ground-relative pose space (see :func:`assemble`); loops over jumps."""
+    """Offset blending in ground-relative pose space (see :func:`assemble`).
+
+    At jump ``k`` (``frames[k-1] -> frames[k]``) the offset takes the pose that would have
+    followed ``a = frames[k-1]`` -- frame ``a + 1``, or past the take's end a step extrapolated
+    from ``a - 1`` and ``a`` -- *as it was played*, i.e. with what is left of the previous
+    jump's offset when that jump is less than ``K`` frames back, onto frame ``frames[k]``; it
+    fades out over ``K`` frames or until the next jump.  Successor poses and the fading are
+    computed for all jumps at once; only the offsets of jumps that follow one another within
+    ``K`` frames are chained one by one.
+    """
     n = len(frames)
+    a = frames[jpos - 1]
+    inside = a + 1 < db.take_stop[take[a]]
+    s_hips, s_rot = _local_poses(db, np.where(inside, a + 1, a))
+    if not inside.all():
+        o = np.flatnonzero(~inside)
+        h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[take[a[o]]]))
+        s_hips[o] = 2 * s_hips[o] - h1
+        s_rot[o] = qmul(s_rot[o], qmul(qconj(r1), s_rot[o]))
+    dpos = s_hips - hips[jpos]
+    drot = qmul(s_rot, qconj(rot[jpos]))
+    gap = np.diff(jpos, prepend=-K)
+    for x in np.flatnonzero(gap < K):  # the previous jump's offset is still fading: chain it
+        w = blend_weights(np.array([gap[x]]), K)[0]
+        sh = s_hips[x] + w * dpos[x - 1]
+        sr = qmul(qslerp(np.broadcast_to(IDENTITY, drot[x - 1].shape), drot[x - 1], np.full(len(drot[x - 1]), w)),
+                  s_rot[x])
+        dpos[x] = sh - hips[jpos[x]]
+        drot[x] = qmul(sr, qconj(rot[jpos[x]]))
+    owner = np.cumsum(np.isin(np.arange(n), jpos)) - 1  # the last jump at or before each frame
+    f = np.flatnonzero(owner >= 0)
+    age = f - jpos[owner[f]]
+    f, j, age = f[age < K], owner[f][age < K], age[age < K]
+    w = blend_weights(age, K)
     hips, rot = hips.copy(), rot.copy()
-    raw_hips, raw_rot = hips.copy(), rot.copy()
-    ends = np.append(jpos[1:], n)
-    prev_off: tuple[np.ndarray, np.ndarray, int] | None = None  # (dpos, drot, start index)
-    for k, stop in zip(jpos, ends):
-        a = int(frames[k - 1])
-        # pose that would have followed a, as it would have been played (with the running offset)
-        if a + 1 < db.take_stop[take[a]]:
-            s_hips, s_rot = _local_pose(db, a + 1, take)
-        else:
-            h0, r0 = _local_pose(db, a, take)
-            h1, r1 = _local_pose(db, max(a - 1, int(db.take_start[take[a]])), take)
-            s_hips = 2 * h0 - h1
-            s_rot = qmul(r0, qmul(qconj(r1), r0))
-        if prev_off is not None:
-            dpos, drot, st = prev_off
-            w = blend_weights(np.array([k - st]), K)[0]
-            s_hips = s_hips + w * dpos
-            s_rot = qmul(qslerp(np.broadcast_to(IDENTITY, drot.shape), drot, np.full(len(drot), w)), s_rot)
-        dpos = s_hips - raw_hips[k]
-        drot = qmul(s_rot, qconj(raw_rot[k]))
-        span = np.arange(k, min(stop, k + K))
-        w = blend_weights(span - k, K)
-        hips[span] = raw_hips[span] + w[:, None] * dpos
-        d = qslerp(np.broadcast_to(IDENTITY, (len(span),) + drot.shape), np.broadcast_to(drot, (len(span),) + drot.shape),
-                   np.broadcast_to(w[:, None], (len(span), drot.shape[0])))
-        rot[span] = qmul(d, raw_rot[span])
-        prev_off = (dpos, drot, int(k))
+    hips[f] += w[:, None] * dpos[j]
+    J = rot.shape[1]
+    d = qslerp(np.broadcast_to(IDENTITY, (len(f), J, 4)), drot[j], np.broadcast_to(w[:, None], (len(f), J)))
+    rot[f] = qmul(d, rot[f])
     return hips, rot
 
 

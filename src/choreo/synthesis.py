@@ -1683,8 +1683,11 @@ _WORKER_CONTEXT: _CandidateContext | None = None
 
 
 def _candidate_block(block: tuple[int, int]) -> list[_Record]:
+    from threadpoolctl import threadpool_limits
+
     assert _WORKER_CONTEXT is not None, "worker started without a generation context"
-    return [_candidate(_WORKER_CONTEXT, i) for i in range(*block)]
+    with threadpool_limits(1):  # one BLAS thread per worker: the arrays are small, the cores are the workers'
+        return [_candidate(_WORKER_CONTEXT, i) for i in range(*block)]
 
 
 def _usable_workers(workers: int, n: int) -> int:
@@ -1702,10 +1705,13 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
     global _WORKER_CONTEXT
     w = _usable_workers(workers, n)
     if w == 1:
-        for i in range(n):
-            yield _candidate(ctx, i)
-            if progress:
-                progress(i + 1, n, "candidates")
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):  # BLAS threads cost more than they give on these small arrays
+            for i in range(n):
+                yield _candidate(ctx, i)
+                if progress:
+                    progress(i + 1, n, "candidates")
         return
     import multiprocessing
 
