@@ -40,8 +40,8 @@ the standardized cost::
 
 so ``p*`` does not change when every weight is multiplied by one constant.  ``T`` is not a fixed
 number: it is solved (bisection) so that the prior's perplexity ``exp(entropy)`` is
-``prior_support * n`` (default 25 %, :class:`RankConfig`), i.e. the prior mass lies on about the
-best quarter of the candidates whatever the spread of their costs.  A fixed ``T`` (0.2 robust
+``prior_candidates`` (default 50, at most ``n``; :class:`RankConfig`), i.e. the prior mass lies on
+about the best 50 candidates whatever the spread of their costs.  A fixed ``T`` (0.2 robust
 standard deviations) passed the issue's criteria on one real set of 1000 and failed on another
 of 200 (DivRank's top-10 collapsed onto quality-only's): the spread of P differs from set to set.
 ``RankConfig.temperature`` still fixes ``T`` when given.
@@ -103,13 +103,19 @@ Rankers
 Both walks keep ``sum pi = 1`` (renormalized once at the end against rounding); ``alpha W``,
 ``alpha W^T`` and ``d W^T`` are built once per parameter value and kept by the :class:`Ranker`.
 
-Defaults ``alpha = 0.6``, ``lambda = 0.9``, ``prior_support = 0.25``, ``neighbours = 20`` are ours,
-chosen on real candidates (generate output of a five-event two-person scene: sets of 1000, 400,
-200 and 300 candidates): every combination with ``alpha`` in 0.4-0.6, ``lambda`` 0.85-0.9,
-support 0.15-0.3 and 10 or 20 neighbours met the issue's criteria on every set (DivRank's top-10
-more diverse and covering better than quality-only and PageRank, mean P within 25 % -- measured
-within 10 %); ``alpha = 0.9`` or a fixed temperature did not everywhere, and ``alpha = 0.25``
-needed 1000-2000 iterations.
+Defaults ``alpha = 0.9``, ``lambda = 0.97``, ``prior_candidates = 50``, ``neighbours = 50`` are
+ours, chosen by a sweep on 1000 generated candidates of each shipped example (three_people,
+payback, tournament, movie; ``benchmarks/bench_ranking.py``) over neighbours 10-100, prior
+support 2-25 % of n, ``lambda`` 0.9-0.99 and ``alpha`` 0.6-0.9: few combinations met the issue's
+criteria on all four (DivRank's top-10 more diverse and covering better than quality-only's and
+PageRank's, mean P within 25 % of quality-only's), this one with mean P 9-14 % above
+quality-only's.  The criterion is fragile: quality-only's top-10 is already nearly as diverse
+as a random sample of the candidates (P varies from scene to scene with little relation to where
+a scene lies in the Eq. 9 space), so DivRank's margin over it is small (payback: 0.1 %), and
+on other candidate sets (300 of a two-person punch duel, 300 of three_people) DivRank ties
+quality-only or trails it by up to 3 % in diversity.  The previous defaults (0.6, 0.9, 25 %, 20),
+chosen the same way on a two-person scene before the motion graph's rescue pass, met the
+criteria on one of the four examples.
 
 Top-k: the ``k`` highest scores of the converged walk (the paper: "the top of the ranking"), ties
 broken by candidate index.  No greedy pick-and-update variant: DivRank's reinforcement is what
@@ -376,7 +382,7 @@ class DistanceConfig:
     w_time: float = 0.38  # w_t of Eq. 3 (§4)
     epsilon: float | None = None  # Eq. 10; None: epsilon_fraction * median off-diagonal distance
     epsilon_fraction: float = 0.05
-    neighbours: int | None = 20  # ranking graph: Eq. 10 links to each scene's k nearest; None = all pairs
+    neighbours: int | None = 50  # ranking graph: Eq. 10 links to each scene's k nearest; None = all pairs
 
     def __post_init__(self) -> None:
         for name in ("w_path", "w_set", "epsilon"):
@@ -399,9 +405,9 @@ class RankConfig:
     """Random-walk parameters (module docstring)."""
 
     damping: float = 0.85  # PageRank: probability of following a link (Brin and Page 1998)
-    alpha: float = 0.6  # DivRank organic walk: probability of moving (1 - alpha: stay); ours
-    lam: float = 0.9  # DivRank: probability of the reinforced walk vs a jump to the prior; ours
-    prior_support: float = 0.25  # prior softmax sharpened until its perplexity is this fraction of n; ours
+    alpha: float = 0.9  # DivRank organic walk: probability of moving (1 - alpha: stay); ours
+    lam: float = 0.97  # DivRank: probability of the reinforced walk vs a jump to the prior; ours
+    prior_candidates: float = 50.0  # prior softmax sharpened until its perplexity is this many candidates (<= n); ours
     temperature: float | None = None  # or a fixed softmax temperature, in robust standard deviations of P
     tol: float = 1e-6  # L1 change of the scores in one step that ends the iteration
     max_iter: int = 2000
@@ -413,8 +419,8 @@ class RankConfig:
                 raise ValueError(f"RankConfig.{name} must be in (0, 1), got {v}")
         if self.temperature is not None and not 0.0 < self.temperature < math.inf:
             raise ValueError(f"RankConfig.temperature must be None or > 0, got {self.temperature}")
-        if not 0.0 < self.prior_support <= 1.0:
-            raise ValueError(f"RankConfig.prior_support must be in (0, 1], got {self.prior_support}")
+        if not 1.0 <= self.prior_candidates < math.inf:
+            raise ValueError(f"RankConfig.prior_candidates must be a finite number >= 1, got {self.prior_candidates}")
         if not self.tol > 0 or self.max_iter < 1:
             raise ValueError("RankConfig.tol must be > 0 and max_iter >= 1")
 
@@ -1006,7 +1012,7 @@ class Ranker:
             raise ValueError(f"top must be >= 1, got {top}")
         k = min(top, n)
         P = self.plausibility(weights, preferences)
-        prior, temperature = prior_from_cost(P, config.temperature, config.prior_support)
+        prior, temperature = prior_from_cost(P, config.temperature, min(1.0, config.prior_candidates / n))
         if method == "quality" or n == 1:
             scores, iterations, converged = prior, 0, True
         else:
