@@ -203,7 +203,11 @@ class EditConfig:
     time_anchor: float = 1e-6  # weak anchor of each frame's time, per s^2
     eq7_time: float = 100.0  # Eq. 7 synchronization rows, per s^2
     min_step: float = 0.5 / 30.0  # s; the warped clock advances at least this much a frame (half speed at 30 fps)
-    gauss_newton_iterations: int = 4  # joint refinement steps after the two linear solves (0: skip, no Eq. 8)
+    #: Joint refinement steps after the two linear solves (0: skip, no Eq. 8).  Measured on 40
+    #: candidates of three_people: 4 steps and 2 give the same Eq. 6 / Eq. 8 residuals and energies
+    #: within 5 % (mean Eq. 8 residual 0.052 m both), 2 costs 23 % less editing time, 1 leaves
+    #: Eq. 8 residuals 5 % larger.
+    gauss_newton_iterations: int = 2
     gauss_newton_tolerance: float = 1e-3  # stop when a step gains (or promises) less than this fraction of the energy
     subsample: int = 1  # frames between B-spline knots of the spatial displacement; 1 = every frame
     time_pdas_iterations: int = 30  # primal-dual active-set cap before the primal active-set fallback

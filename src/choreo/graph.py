@@ -378,16 +378,24 @@ def successor_ground(ground: np.ndarray, take_start: np.ndarray, take_stop: np.n
     (``g(i) o g(i - 1)^-1 o g(i)``; a one-frame take repeats ``g(i)``).  A transition ``a -> b``
     aligns ``ground[b]`` onto ``successor_ground[a]``.  ``ground (N, 3)``: ``[x, z, heading]``.
     """
+    return successor_ground_of(ground, take_start, take_stop, np.arange(len(ground)))
+
+
+def successor_ground_of(ground: np.ndarray, take_start: np.ndarray, take_stop: np.ndarray,
+                        frames: np.ndarray) -> np.ndarray:
+    """:func:`successor_ground` of the frames ``frames (m,)`` only, ``(m, 3)``."""
     ground = np.asarray(ground, dtype=float)
+    frames = np.asarray(frames, dtype=np.int64)
     N = len(ground)
-    take = np.repeat(np.arange(len(take_start)), take_stop - take_start)
-    out = ground[np.minimum(np.arange(N) + 1, max(N - 1, 0))].copy()
-    ends = np.flatnonzero(np.arange(N) + 1 >= take_stop[take])
-    if len(ends):
-        here = from_ground(ground[ends])
-        prev = from_ground(ground[np.maximum(ends - 1, take_start[take[ends]])])
+    take = np.searchsorted(take_stop, frames, side="right")  # takes are contiguous and in order
+    out = ground[np.minimum(frames + 1, max(N - 1, 0))].copy()
+    end = np.flatnonzero(frames + 1 >= take_stop[take])
+    if len(end):
+        f = frames[end]
+        here = from_ground(ground[f])
+        prev = from_ground(ground[np.maximum(f - 1, take_start[take[end]])])
         step = compose(inverse(prev), here)
-        out[ends] = to_ground(compose(here, step))
+        out[end] = to_ground(compose(here, step))
     return out
 
 
@@ -991,7 +999,7 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
         o = from_ground(np.asarray(origin, float)[None])
         A = compose(o, inverse(Transform2D(g.r[:1], g.p[:1])))
     if len(jpos):
-        succ = from_ground(successor_ground(db.ground, db.take_start, db.take_stop)[frames[jpos - 1]])
+        succ = from_ground(successor_ground_of(db.ground, db.take_start, db.take_stop, frames[jpos - 1]))
         Jx = compose(succ, inverse(Transform2D(g.r[jpos], g.p[jpos])))
         cr = np.cumprod(np.concatenate([A.r, Jx.r]))
         cp = np.concatenate([A.p, A.p + np.cumsum(cr[:-1] * Jx.p)])
