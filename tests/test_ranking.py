@@ -468,3 +468,19 @@ def test_real_candidates_diversity_ranking(real_candidates):
     dist = r.distance
     again = r.rank("divrank", top=10, weights=PlausibilityWeights(collision=0.0, diversity=3.0))
     assert r.distance is dist and not np.array_equal(again.plausibility, d.plausibility)
+
+
+def test_the_prior_prefers_quality_on_small_and_large_sets():
+    """The prior's perplexity is RankConfig.prior_candidates (50), at most a quarter of the set:
+    on 40 candidates it lies on about the best 10, not on all 40 (a uniform prior would let
+    DivRank ignore quality)."""
+    import math
+
+    for n_a, n_b, want in ((20, 20, 10.0), (300, 300, 50.0)):
+        cands, A, _ = two_clusters(n_a=n_a, n_b=n_b)
+        r = Ranker(cands, A)
+        res = r.rank("divrank", top=5)
+        p = res.prior
+        assert math.exp(-np.sum(p * np.log(p))) == pytest.approx(want, rel=1e-3)
+        best = np.argsort(res.plausibility)[: int(want)]
+        assert p[best].sum() > 0.5  # most of the prior mass on the best candidates

@@ -40,8 +40,9 @@ the standardized cost::
 
 so ``p*`` does not change when every weight is multiplied by one constant.  ``T`` is not a fixed
 number: it is solved (bisection) so that the prior's perplexity ``exp(entropy)`` is
-``prior_candidates`` (default 50, at most ``n``; :class:`RankConfig`), i.e. the prior mass lies on
-about the best 50 candidates whatever the spread of their costs.  A fixed ``T`` (0.2 robust
+``prior_candidates`` (default 50) but at most ``prior_share_max * n`` (a quarter; :class:`RankConfig`),
+i.e. the prior mass lies on about the best 50 candidates whatever the spread of their costs (on a
+set of 40, on the best 10: a uniform prior would let DivRank ignore quality).  A fixed ``T`` (0.2 robust
 standard deviations) passed the issue's criteria on one real set of 1000 and failed on another
 of 200 (DivRank's top-10 collapsed onto quality-only's): the spread of P differs from set to set.
 ``RankConfig.temperature`` still fixes ``T`` when given.
@@ -108,7 +109,7 @@ ours, chosen by a sweep on 1000 generated candidates of each shipped example (th
 payback, tournament, movie; ``benchmarks/bench_ranking.py``) over neighbours 10-100, prior
 support 2-25 % of n, ``lambda`` 0.9-0.99 and ``alpha`` 0.6-0.9: few combinations met the issue's
 criteria on all four (DivRank's top-10 more diverse and covering better than quality-only's and
-PageRank's, mean P within 25 % of quality-only's), this one with mean P 9-14 % above
+PageRank's, mean P within 25 % of quality-only's), this one with mean P 9-21 % above
 quality-only's.  The criterion is fragile: quality-only's top-10 is already nearly as diverse
 as a random sample of the candidates (P varies from scene to scene with little relation to where
 a scene lies in the Eq. 9 space), so DivRank's margin over it is small (payback: 0.1 %), and
@@ -407,7 +408,8 @@ class RankConfig:
     damping: float = 0.85  # PageRank: probability of following a link (Brin and Page 1998)
     alpha: float = 0.9  # DivRank organic walk: probability of moving (1 - alpha: stay); ours
     lam: float = 0.97  # DivRank: probability of the reinforced walk vs a jump to the prior; ours
-    prior_candidates: float = 50.0  # prior softmax sharpened until its perplexity is this many candidates (<= n); ours
+    prior_candidates: float = 50.0  # prior softmax sharpened until its perplexity is this many candidates; ours
+    prior_share_max: float = 0.25  # ... but at most this share of n (a small set keeps a prior that prefers quality)
     temperature: float | None = None  # or a fixed softmax temperature, in robust standard deviations of P
     tol: float = 1e-6  # L1 change of the scores in one step that ends the iteration
     max_iter: int = 2000
@@ -421,6 +423,8 @@ class RankConfig:
             raise ValueError(f"RankConfig.temperature must be None or > 0, got {self.temperature}")
         if not 1.0 <= self.prior_candidates < math.inf:
             raise ValueError(f"RankConfig.prior_candidates must be a finite number >= 1, got {self.prior_candidates}")
+        if not 0.0 < self.prior_share_max <= 1.0:
+            raise ValueError(f"RankConfig.prior_share_max must be in (0, 1], got {self.prior_share_max}")
         if not self.tol > 0 or self.max_iter < 1:
             raise ValueError("RankConfig.tol must be > 0 and max_iter >= 1")
 
@@ -1012,7 +1016,8 @@ class Ranker:
             raise ValueError(f"top must be >= 1, got {top}")
         k = min(top, n)
         P = self.plausibility(weights, preferences)
-        prior, temperature = prior_from_cost(P, config.temperature, min(1.0, config.prior_candidates / n))
+        support = min(config.prior_candidates / n, config.prior_share_max)
+        prior, temperature = prior_from_cost(P, config.temperature, support)
         if method == "quality" or n == 1:
             scores, iterations, converged = prior, 0, True
         else:
