@@ -48,3 +48,10 @@ def test_unreadable_spec(tmp_path):
     with pytest.raises(SystemExit) as e:
         main(["spec", "check", str(tmp_path / "missing.yaml")])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("command", [["generate", str(EXAMPLES / "movie.yaml"), "-n", "2"], ["main"]])
+def test_bad_worker_count_is_refused_before_any_work(command, tmp_path, capsys):
+    assert main(command + ["--workers", "0", "--out", str(tmp_path / "out")]) == 2
+    assert "--workers 0" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

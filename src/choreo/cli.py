@@ -173,6 +173,8 @@ def _main_job(args: argparse.Namespace) -> int:
     from .spec import Vocabulary, check_spec
     from .synthesis import SynthesisError, generate, write
 
+    if not 1 <= args.workers <= 256:
+        return _fail(f"--workers {args.workers}: give between 1 and 256 processes")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stages: list[tuple[str, float]] = []
