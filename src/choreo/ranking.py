@@ -747,16 +747,21 @@ def _pagerank(WdT, p: np.ndarray, damping: float, tol: float, max_iter: int):
     return pi / pi.sum(), max_iter, False
 
 
-def _divrank(Wa, WaT, p: np.ndarray, alpha: float, lam: float, tol: float, max_iter: int):
-    """Pointwise DivRank with ``Wa = alpha W`` and ``WaT = alpha W^T`` precomputed."""
+def _divrank(S, a_deg: np.ndarray, p: np.ndarray, alpha: float, lam: float, tol: float, max_iter: int):
+    """Pointwise DivRank on the symmetric weights ``S`` with ``a_deg = alpha / rowsum(S)``.
+
+    ``alpha W pi = a_deg * (S pi)`` and, ``S`` being symmetric, ``alpha W^T x = S (a_deg * x)``:
+    one matrix serves both products (it stays in cache; two stored transposes did not).
+    """
     pi = p.copy()
     stay = 1.0 - alpha
     jump = (1.0 - lam) * p
     for it in range(1, max_iter + 1):
-        D = Wa @ pi  # D(u) = sum_v p0(u, v) pi(v), p0 = alpha W + (1 - alpha) I
+        D = S @ pi
+        D *= a_deg  # D(u) = sum_v p0(u, v) pi(v), p0 = alpha W + (1 - alpha) I
         D += stay * pi
         x = pi / D
-        new = WaT @ x  # (p0^T x)(v)
+        new = S @ (a_deg * x)  # (p0^T x)(v)
         new += stay * x
         new *= pi
         new *= lam
@@ -795,7 +800,7 @@ def divrank(sim, prior: np.ndarray, alpha: float = 0.6, lam: float = 0.9, tol: f
     until the L1 change is below ``tol``.  ``sim`` as in :func:`pagerank`.
     """
     S, p, deg = _check_walk_inputs(sim, prior)
-    return _divrank(*_transition(S, deg, alpha), p, alpha, lam, tol, max_iter)
+    return _divrank(S, alpha / deg, p, alpha, lam, tol, max_iter)
 
 
 # --------------------------------------------------------------------------- measures
@@ -1026,9 +1031,8 @@ class Ranker:
                     scores, iterations, converged = _pagerank(self._transitions(config.damping)[1], prior,
                                                               config.damping, config.tol, config.max_iter)
                 else:
-                    Wa, WaT = self._transitions(config.alpha)
-                    scores, iterations, converged = _divrank(Wa, WaT, prior, config.alpha, config.lam,
-                                                             config.tol, config.max_iter)
+                    scores, iterations, converged = _divrank(self.graph, config.alpha / self._deg, prior,
+                                                             config.alpha, config.lam, config.tol, config.max_iter)
         order = np.lexsort((np.arange(n), -scores)) if method != "quality" else np.lexsort((np.arange(n), P))
         top_idx = order[:k].copy()
         labels = self.cluster_labels(n_clusters or k)
