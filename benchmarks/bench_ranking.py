@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import describe  # noqa: E402
 
@@ -72,11 +74,17 @@ def main() -> int:
         results = {}
         for m in ("quality", "pagerank", "divrank"):
             results[m] = ranker.rank(m, top=10)
-        t = time.perf_counter()
-        ranker.rank("divrank", top=10, weights=PlausibilityWeights(collision=6.0, diversity=0.5))
-        t_rerank = time.perf_counter() - t
+        reranks = []
+        for w in (PlausibilityWeights(collision=6.0, diversity=0.5), PlausibilityWeights(spatial_energy=4.0),
+                  PlausibilityWeights(collision=1.0, residual_spatial=4.0), PlausibilityWeights(temporal_energy=2.0),
+                  PlausibilityWeights(diversity=3.0)):
+            t = time.perf_counter()
+            ranker.rank("divrank", top=10, weights=w)
+            reranks.append(time.perf_counter() - t)
+        ms = 1000 * np.array(reranks)
         print(f"{cands.n} candidates; distance matrix + graph {t_graph:.3f} s, DivRank re-rank with new weights "
-              f"{t_rerank * 1000:.1f} ms; paper (8 cores): ranking graph {PAPER[name][0]} s, ranking {PAPER[name][1]} s")
+              f"median {np.median(ms):.1f} ms (5 weightings, {ms.min():.1f}-{ms.max():.1f}); paper (8 cores): "
+              f"ranking graph {PAPER[name][0]} s, ranking {PAPER[name][1]} s")
         print(f"{'method':<10}{'quality':>10}{'diversity':>11}{'coverage':>10}{'clusters':>10}")
         for m, r in results.items():
             ms = r.measures
