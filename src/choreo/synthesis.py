@@ -1579,6 +1579,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     """
     if n < 1:
         raise ValueError(f"n must be >= 1 candidate, got {n}")
+    workers = _usable_workers(workers, n)
     if graph.n_frames != db.n_frames:
         raise SynthesisError(f"the motion graph has {graph.n_frames} frames, the database {db.n_frames}: rebuild it")
     t_all = time.perf_counter()
@@ -1616,7 +1617,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
         "pseudo_nodes": int(eg.pseudo.sum()), "characters": C,
         "candidates_per_node": [int(nd.K) for nd in cascade.nodes],
         "candidates_after_pruning": [int(m.sum()) for m in cascade.masks],
-        "workers": _usable_workers(workers, n),
+        "workers": workers,
     }
     return GenerateResult(
         scene=full, seed=int(seed), database_key=str(db.key), config=config, fps=float(db.fps),
