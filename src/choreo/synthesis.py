@@ -156,6 +156,15 @@ class SynthesisConfig:
     max_node_candidates: int = 4096
     #: Idle pseudo nodes (paper §4); None: use the scene as given.
     pseudo: PseudoNodeConfig | None = PseudoNodeConfig()
+    #: Longest connecting path (s) the pseudo-node plan counts on to fill time (at most the
+    #: table's time limit; None: the limit).  The table holds 4 s paths for most clip pairs, but
+    #: a long path walks the character metres away, so the sampler (Eq. 3 prices 1 s like 0.38 m)
+    #: keeps the short ones and leaves the time to the warp.  Measured, 40 candidates each
+    #: (planning with 4 s -> 1.5 s): three_people 2 -> 7 pseudo nodes, median Eq. 7 mismatch before
+    #: editing 3.7 -> 1.3 s, temporal energy 7.5e-7 -> 4.2e-8; payback 6 -> 17 nodes, 4.3 -> 1.5 s,
+    #: 7.4e-8 -> 1.4e-8 (spatial energy +15 % and +75 %); movie 1 -> 3, 4.5 -> 4.3 s (one cycle of
+    #: it stays 4 s off).  With 4 s the warp ran ~12 % of three_people's frames at double speed.
+    pseudo_path_seconds: float | None = 1.5
     #: No idle pad after a character's last event when it ends knocked down (a 'high' hit
     #: reaction ends lying on the floor; no motion gets up from there).
     no_pad_after_knockdown: bool = True
@@ -175,6 +184,8 @@ class SynthesisConfig:
         if self.samples_per_cycle < 1 or self.max_node_candidates < 1 or self.max_attempts < 1:
             raise ValueError("SynthesisConfig: samples_per_cycle, max_node_candidates and max_attempts must be >= 1 "
                              f"(got {self.samples_per_cycle}, {self.max_node_candidates}, {self.max_attempts})")
+        if self.pseudo_path_seconds is not None and not self.pseudo_path_seconds > 0:
+            raise ValueError(f"SynthesisConfig.pseudo_path_seconds must be None or > 0 s, got {self.pseudo_path_seconds}")
         if not (self.w_angle >= 0 and self.w_time >= 0 and self.formation_spacing > 0):
             raise ValueError("SynthesisConfig: w_angle, w_time must be >= 0 and formation_spacing > 0")
 
@@ -1299,8 +1310,9 @@ def prepare_scene(scene: Scene, db, paths, config: SynthesisConfig = SynthesisCo
     """``scene`` with idle pseudo nodes (paper §4), in two steps.
 
     1. Timing (:func:`choreo.eventgraph.insert_pseudo_nodes`, duration mode): event durations
-       are the median span of their candidates, connecting paths last ``1 / fps`` to the
-       table's time limit, an idle node lasts as long as the median idle clip.  No idle pad
+       are the median span of their candidates, connecting paths last ``1 / fps`` to
+       ``pseudo_path_seconds`` (at most the table's time limit), an idle node lasts as long as
+       the median idle clip.  No idle pad
        follows a character that ends knocked down (``no_pad_after_knockdown``).
     2. Bridges: where a character's consecutive events have no connecting path between any of
        its candidate clips, up to ``max_bridge_nodes`` idle pseudo nodes (``<name>.bridge<k>``)
@@ -1320,8 +1332,10 @@ def prepare_scene(scene: Scene, db, paths, config: SynthesisConfig = SynthesisCo
     if not len(idle):
         return scene
     idle_s = float(np.median((db.clip_stop[idle] - db.clip_start[idle] - 1) / db.fps))
-    pc = dataclasses.replace(config.pseudo, max_path_duration=float(paths.time_limit),
-                             min_path_duration=min(1.0 / db.fps, float(paths.time_limit)), idle_duration=idle_s)
+    longest = float(paths.time_limit) if config.pseudo_path_seconds is None else min(
+        float(config.pseudo_path_seconds), float(paths.time_limit))
+    pc = dataclasses.replace(config.pseudo, max_path_duration=longest,
+                             min_path_duration=min(1.0 / db.fps, longest), idle_duration=idle_s)
     out = insert_pseudo_nodes(scene, pc, durations)
     if config.no_pad_after_knockdown:
         drop = set()
