@@ -104,19 +104,22 @@ Rankers
 Both walks keep ``sum pi = 1`` (renormalized once at the end against rounding); ``alpha W``,
 ``alpha W^T`` and ``d W^T`` are built once per parameter value and kept by the :class:`Ranker`.
 
-Defaults ``alpha = 0.9``, ``lambda = 0.97``, ``prior_candidates = 50``, ``neighbours = 50`` are
-ours, chosen by a sweep on 1000 generated candidates of each shipped example (three_people,
-payback, tournament, movie; ``benchmarks/bench_ranking.py``) over neighbours 10-100, prior
-support 2-25 % of n, ``lambda`` 0.9-0.99 and ``alpha`` 0.6-0.9: few combinations met the issue's
-criteria on all four (DivRank's top-10 more diverse and covering better than quality-only's and
-PageRank's, mean P within 25 % of quality-only's), this one with mean P 9-21 % above
-quality-only's.  The criterion is fragile: quality-only's top-10 is already nearly as diverse
-as a random sample of the candidates (P varies from scene to scene with little relation to where
-a scene lies in the Eq. 9 space), so DivRank's margin over it is small (payback: 0.1 %), and
-on other candidate sets (300 of a two-person punch duel, 300 of three_people) DivRank ties
-quality-only or trails it by up to 3 % in diversity.  The previous defaults (0.6, 0.9, 25 %, 20),
-chosen the same way on a two-person scene before the motion graph's rescue pass, met the
-criteria on one of the four examples.
+Defaults ``alpha = 0.9``, ``lambda = 0.9``, ``prior_candidates = 50``, ``neighbours = 50`` are
+ours, chosen by sweeps on 1000 generated candidates of each shipped example (three_people,
+payback, tournament, movie; ``benchmarks/bench_ranking.py``) over neighbours 10-100, a prior on
+20-250 candidates, ``lambda`` 0.9-0.99 and ``alpha`` 0.6-0.9: a handful of combinations met the
+issue's criteria on all four (DivRank's top-10 more diverse and covering better than
+quality-only's and PageRank's, mean P within 25 % of quality-only's), this one with mean P
+2-11 % above quality-only's and the fewest iterations (re-ranking 1000 candidates in 12-31 ms).
+The criterion is fragile: quality-only's top-10 is already nearly as diverse as a random sample
+of the candidates (P varies from scene to scene with little relation to where a scene lies in
+the Eq. 9 space), so DivRank's margins over it are a few per cent (diversity +2 % on
+three_people, coverage -1 %), and whether a combination passes changed when the candidates
+changed (the pseudo-node planning of :mod:`choreo.synthesis` changed them; ``lambda = 0.97``
+passed before and failed after).  On 200-300 candidates of other scenes (a punch duel) DivRank
+ties quality-only or trails it by up to 3 % in diversity.  The previous defaults (0.6, 0.9, 25 %
+of n, 20 neighbours), chosen on a two-person scene before the motion graph's rescue pass, met
+the criteria on one of the four examples.
 
 Top-k: the ``k`` highest scores of the converged walk (the paper: "the top of the ranking"), ties
 broken by candidate index.  No greedy pick-and-update variant: DivRank's reinforcement is what
@@ -407,7 +410,7 @@ class RankConfig:
 
     damping: float = 0.85  # PageRank: probability of following a link (Brin and Page 1998)
     alpha: float = 0.9  # DivRank organic walk: probability of moving (1 - alpha: stay); ours
-    lam: float = 0.97  # DivRank: probability of the reinforced walk vs a jump to the prior; ours
+    lam: float = 0.9  # DivRank: probability of the reinforced walk vs a jump to the prior; ours
     prior_candidates: float = 50.0  # prior softmax sharpened until its perplexity is this many candidates; ours
     prior_share_max: float = 0.25  # ... but at most this share of n (a small set keeps a prior that prefers quality)
     temperature: float | None = None  # or a fixed softmax temperature, in robust standard deviations of P
