@@ -173,8 +173,8 @@ def _main_job(args: argparse.Namespace) -> int:
     from .spec import Vocabulary, check_spec
     from .synthesis import SynthesisError, generate, write
 
-    if not 1 <= args.workers <= 256:
-        return _fail(f"--workers {args.workers}: give between 1 and 256 processes")
+    if (bad := _bad_workers(args)) is not None:
+        return bad
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stages: list[tuple[str, float]] = []
@@ -336,8 +336,8 @@ def _generate(args: argparse.Namespace) -> int:
 
     if args.n < 1 or args.n > 1_000_000:
         return _fail(f"-n {args.n}: ask for between 1 and 1,000,000 candidates")
-    if not 1 <= args.workers <= 256:
-        return _fail(f"--workers {args.workers}: give between 1 and 256 processes")
+    if (bad := _bad_workers(args)) is not None:
+        return bad
     t0 = time.perf_counter()
     db, _ = _load_db(args)
     scene = _load_scene(args, db)
@@ -547,6 +547,13 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--workers", type=int, default=_default_workers(), help="processes for generation (default: CPU count)")
     m.set_defaults(func=_main_job)
     return p
+
+
+def _bad_workers(args: argparse.Namespace) -> int | None:
+    """The error exit for a ``--workers`` outside 1..256, or None."""
+    if not 1 <= args.workers <= 256:
+        return _fail(f"--workers {args.workers}: give between 1 and 256 processes")
+    return None
 
 
 def _default_workers() -> int:

@@ -657,6 +657,45 @@ def _terminal_clips(db, roles: _Roles, alive: np.ndarray, clip_alive: np.ndarray
     return out
 
 
+def _best_matches(ext: "_Extrapolator", take: np.ndarray, fixed: np.ndarray, other: np.ndarray,
+                  bound2: np.ndarray, as_dst: bool, offsets: np.ndarray, matches: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Transitions between each frame of ``fixed`` and frames of ``other`` of *other* takes:
+    ``other -> fixed`` when ``as_dst`` (frames ``other + 1 + o`` compared with ``fixed + o``), else
+    ``fixed -> other``.  Per fixed frame ``k``: the best one per take with squared windowed distance
+    ``<= bound2[k]`` (m^2, on float32 features: the caller re-measures exactly), then the
+    ``matches`` best overall.  One matrix product (in row blocks of ``other``) over all of them.
+    Returns ``(a, b, k)``: sources, destinations, and the index into ``fixed`` of each.
+    """
+    empty = np.zeros(0, np.int64)
+    if not len(fixed) or not len(other):
+        return empty, empty, empty
+    if as_dst:
+        A, B = _windowed(ext, other + 1, other, offsets), _windowed(ext, fixed, fixed, offsets)
+    else:
+        A, B = _windowed(ext, other, other, offsets), _windowed(ext, fixed + 1, fixed, offsets)
+    nb = np.sum(B * B, 1)[None, :]
+    D = np.concatenate([np.maximum(np.sum(a * a, 1)[:, None] + nb - 2.0 * (a @ B.T), 0.0)
+                        for a in (A[i:i + 8192] for i in range(0, len(A), 8192))])
+    t_other = take[other]
+    D = np.where(t_other[:, None] == take[fixed][None, :], np.inf, D)
+    out_o, out_k = [], []
+    for k in range(len(fixed)):
+        col = D[:, k]
+        ok = np.flatnonzero(col <= bound2[k])
+        if not len(ok):
+            continue
+        order = ok[np.argsort(col[ok], kind="stable")]
+        _, first = np.unique(t_other[order], return_index=True)  # best per take
+        pick = order[np.sort(first)][:matches]  # still in increasing distance
+        out_o.append(other[pick])
+        out_k.append(np.full(len(pick), k))
+    if not out_o:
+        return empty, empty, empty
+    o, k = np.concatenate(out_o).astype(np.int64), np.concatenate(out_k).astype(np.int64)
+    return (o, fixed[k].astype(np.int64), k) if as_dst else (fixed[k].astype(np.int64), o, k)
+
+
 def _endpoint_candidates(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, db,
                          config: GraphConfig) -> tuple[np.ndarray, np.ndarray]:
     """Endpoint transitions ``(a, b)`` (see :attr:`GraphConfig.endpoint_threshold`).
@@ -664,54 +703,16 @@ def _endpoint_candidates(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, 
     For every event clip's first frame ``b``: sources ``a`` among the frames a transition may
     leave (idle frames and clips' last frames) of *other* takes, the best one per take, then the
     :attr:`GraphConfig.endpoint_matches` best overall under the bound; likewise for every clip's
-    last frame as a source.  One matrix product (in row blocks) over all endpoints at once.
+    last frame as a source (:func:`_best_matches`).
     """
-    offsets = config.offsets
-    starts = np.unique(db.clip_start[db.clip_stop > db.clip_start])
-    ends = np.unique(db.clip_stop[db.clip_stop > db.clip_start] - 1)
-    src_all = np.flatnonzero(roles.src_ok)
-    dst_all = np.flatnonzero(roles.dst_ok)
-    if not len(starts) or not len(src_all) or not len(dst_all):
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    thr2 = config.endpoint_threshold ** 2
-    out_a, out_b = [], []
-
-    def best(D: np.ndarray, other: np.ndarray, fixed: np.ndarray, as_dst: bool) -> None:
-        # D (len(other), len(fixed)): squared distances; keep per fixed frame the best per take
-        D = np.where(take[other][:, None] == take[fixed][None, :], np.inf, D)
-        D = np.where(D <= thr2, D, np.inf)
-        t_other = take[other]
-        for k, f in enumerate(fixed):
-            col = D[:, k]
-            ok = np.flatnonzero(np.isfinite(col))
-            if not len(ok):
-                continue
-            order = ok[np.argsort(col[ok], kind="stable")]
-            _, first = np.unique(t_other[order], return_index=True)  # best per take
-            pick = order[np.sort(first)][: config.endpoint_matches]  # still in increasing distance
-            if as_dst:
-                out_a.append(other[pick])
-                out_b.append(np.full(len(pick), f))
-            else:
-                out_a.append(np.full(len(pick), f))
-                out_b.append(other[pick])
-
-    def windows(frames: np.ndarray, shift: int) -> np.ndarray:
-        return _windowed(ext, frames + shift, frames, offsets, dtype=np.float32)
-
-    def sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        # (len(A), len(B)) squared distances of windowed features, in blocks of A's rows
-        nb = np.sum(B * B, 1)[None, :]
-        out = [np.maximum(np.sum(a * a, 1)[:, None] + nb - 2.0 * (a @ B.T), 0.0)
-               for a in (A[i:i + 8192] for i in range(0, len(A), 8192))]
-        return np.concatenate(out).astype(np.float64)
-
-    # entries a -> clip start b compare frames a + 1 + o with b + o; exits likewise from clip ends
-    best(sq_dist(windows(src_all, 1), windows(starts, 0)), src_all, starts, as_dst=True)
-    best(sq_dist(windows(dst_all, 0), windows(ends, 1)), dst_all, ends, as_dst=False)
-    if not out_a:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate(out_a).astype(np.int64), np.concatenate(out_b).astype(np.int64)
+    ok = db.clip_stop > db.clip_start
+    pieces = [
+        _best_matches(ext, take, fixed, np.flatnonzero(may), np.full(len(fixed), config.endpoint_threshold ** 2),
+                      as_dst, config.offsets, config.endpoint_matches)
+        for fixed, may, as_dst in ((np.unique(db.clip_start[ok]), roles.src_ok, True),
+                                   (np.unique(db.clip_stop[ok] - 1), roles.dst_ok, False))
+    ]
+    return np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
 
 
 def _rescue(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, db, alive: np.ndarray,
@@ -721,7 +722,7 @@ def _rescue(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, db, alive: np
 
     Entries onto every clip's first frame and exits from its last frame (unless the hips end
     below :attr:`GraphConfig.lying_hips_height`), the best per take and the
-    :attr:`GraphConfig.endpoint_matches` best overall, on the windowed features:
+    :attr:`GraphConfig.endpoint_matches` best overall (:func:`_best_matches`):
 
     - from / to alive *idle* frames, under :attr:`GraphConfig.rescue_threshold` for a clip
       outside the graph and :attr:`GraphConfig.endpoint_threshold` for one inside it.  The
@@ -733,52 +734,25 @@ def _rescue(ext: "_Extrapolator", roles: _Roles, take: np.ndarray, db, alive: np
 
     ``bound`` is the threshold of each; the caller re-measures exactly and applies it.
     """
-    empty = np.zeros(0, np.int64)
     ok = np.flatnonzero(db.clip_stop > db.clip_start)
-    if not len(ok):
-        return empty, empty, np.zeros(0)
     dead = ~alive[db.clip_start[ok]]
     lying = np.asarray(db.root_positions)[db.clip_stop[ok] - 1, 1] < config.lying_hips_height
     idle = np.asarray(db.idle, bool)
-    offsets = config.offsets
-    out_a, out_b, out_t = [], [], []
-
-    def match(fixed: np.ndarray, other: np.ndarray, bound: np.ndarray, as_dst: bool) -> None:
-        if not len(fixed) or not len(other):
-            return
-        if as_dst:  # other -> fixed compares frames other + 1 + o with fixed + o
-            A, B = _windowed(ext, other + 1, other, offsets), _windowed(ext, fixed, fixed, offsets)
-        else:  # fixed -> other compares fixed + 1 + o with other + o
-            A, B = _windowed(ext, other, other, offsets), _windowed(ext, fixed + 1, fixed, offsets)
-        nb = np.sum(B * B, 1)
-        D = np.concatenate([np.maximum(np.sum(a * a, 1)[:, None] + nb[None, :] - 2.0 * (a @ B.T), 0.0)
-                            for a in (A[i:i + 8192] for i in range(0, len(A), 8192))])
-        D = np.where(take[other][:, None] == take[fixed][None, :], np.inf, D)
-        lim = (bound * 1.05) ** 2  # float32 slack; the exact distance decides
-        for k, f in enumerate(fixed):
-            col = D[:, k]
-            cand = np.flatnonzero(col <= lim[k])
-            if not len(cand):
-                continue
-            order = cand[np.argsort(col[cand], kind="stable")]
-            _, firsts = np.unique(take[other][order], return_index=True)
-            pick = other[order[np.sort(firsts)][: config.endpoint_matches]]
-            out_a.append(pick if as_dst else np.full(len(pick), f))
-            out_b.append(np.full(len(pick), f) if as_dst else pick)
-            out_t.append(np.full(len(pick), bound[k]))
-
+    out_a, out_b, out_t = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]
     for frames, is_dead, as_dst in ((db.clip_start[ok], dead, True),
                                     (db.clip_stop[ok][~lying] - 1, dead[~lying], False)):
         frames, first = np.unique(frames, return_index=True)
         is_dead = is_dead[first]
-        may = roles.src_ok if as_dst else roles.dst_ok
+        may = alive & (roles.src_ok if as_dst else roles.dst_ok)
         bound = np.where(is_dead, config.rescue_threshold, config.endpoint_threshold)
-        match(frames, np.flatnonzero(alive & may & idle), bound, as_dst)
-        match(frames[is_dead], np.flatnonzero(alive & may & ~idle), bound[is_dead], as_dst)
-    if not out_a:
-        return empty, empty, np.zeros(0)
-    return (np.concatenate(out_a).astype(np.int64), np.concatenate(out_b).astype(np.int64),
-            np.concatenate(out_t))
+        for fixed, other, bnd in ((frames, may & idle, bound), (frames[is_dead], may & ~idle, bound[is_dead])):
+            slack2 = (bnd * 1.05) ** 2  # float32 features; the exact distance decides
+            a, b, k = _best_matches(ext, take, fixed, np.flatnonzero(other), slack2, as_dst, config.offsets,
+                                    config.endpoint_matches)
+            out_a.append(a)
+            out_b.append(b)
+            out_t.append(bnd[k])
+    return np.concatenate(out_a), np.concatenate(out_b), np.concatenate(out_t)
 
 
 def _run_ids(ok: np.ndarray, boundary: np.ndarray, take: np.ndarray) -> np.ndarray:

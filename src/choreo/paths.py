@@ -55,7 +55,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import cache
-from .graph import MotionGraph, successor_ground
+from .graph import MotionGraph, successor_ground_of
 from .ground import Transform2D, compose, from_ground, inverse, to_ground
 
 FORMAT_VERSION = 5
@@ -314,7 +314,7 @@ def _prepare(graph: MotionGraph, ground: np.ndarray, config: PathConfig) -> _Pre
     tdst_idle = ai[tdst]
     tdst_slot = np.where(tdst_idle, -1, slot_of_frame[tdst])
     g_all = from_ground(ground)
-    succ = from_ground(successor_ground(ground, graph.take_start, graph.take_stop)[tsrc])
+    succ = from_ground(successor_ground_of(ground, graph.take_start, graph.take_stop, tsrc))
     jump = compose(succ, inverse(Transform2D(g_all.r[tdst], g_all.p[tdst])))
     # segments: cut before run starts and transition targets, after transition sources
     start = np.zeros(N, bool)

@@ -101,8 +101,10 @@ Rankers
   the top-10 equalled the top-10 at 1e-13 every time, at a third to a tenth of the iterations
   (DivRank's last digits settle slowly, as mass moves between near-equal neighbours).
 
-Both walks keep ``sum pi = 1`` (renormalized once at the end against rounding); ``alpha W``,
-``alpha W^T`` and ``d W^T`` are built once per parameter value and kept by the :class:`Ranker`.
+Both walks keep ``sum pi = 1`` (renormalized once at the end against rounding).  PageRank's
+``d W^T`` is built once per damping and kept by the :class:`Ranker`; DivRank needs only the
+symmetric weights ``S`` and ``alpha / rowsum(S)`` (``alpha W pi = (alpha / deg) * S pi`` and
+``alpha W^T x = S ((alpha / deg) * x)``).
 
 Defaults ``alpha = 0.9``, ``lambda = 0.9``, ``prior_candidates = 50``, ``neighbours = 50`` are
 ours, chosen by sweeps on 1000 generated candidates of each shipped example (three_people,
@@ -116,8 +118,8 @@ of the candidates (P varies from scene to scene with little relation to where a 
 the Eq. 9 space), so DivRank's margins over it are a few per cent (diversity +2 % on
 three_people, coverage -1 %), and whether a combination passes changed when the candidates
 changed (the pseudo-node planning of :mod:`choreo.synthesis` changed them; ``lambda = 0.97``
-passed before and failed after).  On 200-300 candidates of other scenes (a punch duel) DivRank
-ties quality-only or trails it by up to 3 % in diversity.  The previous defaults (0.6, 0.9, 25 %
+passed before and failed after).  On another scene, a punch duel, DivRank trails quality-only
+in diversity by 3 % on 200 candidates and 7 % on 300 (coverage equal, and 14 % better on 300).  The previous defaults (0.6, 0.9, 25 %
 of n, 20 neighbours), chosen on a two-person scene before the motion graph's rescue pass, met
 the criteria on one of the four examples.
 
@@ -721,25 +723,22 @@ def _check_walk_inputs(sim, prior: np.ndarray) -> tuple[Any, np.ndarray, np.ndar
     return S, p, deg
 
 
-def _transition(S, deg: np.ndarray, scale: float):
-    """``(scale W, scale W^T)`` with ``W = S / deg`` row-stochastic, both CSR (or dense) for ``@``."""
+def _transition_t(S, deg: np.ndarray, scale: float):
+    """``scale W^T`` with ``W = S / deg`` row-stochastic, CSR (or dense) for ``@``."""
     if sp.issparse(S):
-        Wa = sp.csr_matrix(S.multiply((scale / deg)[:, None]))
-        return Wa, sp.csr_matrix(Wa.T)
-    Wa = S * (scale / deg)[:, None]
-    return Wa, np.ascontiguousarray(Wa.T)
+        return sp.csr_matrix(S.multiply((scale / deg)[:, None]).T)
+    return np.ascontiguousarray((S * (scale / deg)[:, None]).T)
 
 
 _CHECK_EVERY = 4  # iterations between convergence checks (each check is an extra O(n) pass)
 
 
-def _pagerank(WdT, p: np.ndarray, damping: float, tol: float, max_iter: int):
-    """``pi <- (1 - d) p + (d W^T) pi`` with ``WdT = d W^T`` precomputed."""
+def _iterate(step, p: np.ndarray, tol: float, max_iter: int):
+    """``pi <- step(pi)`` from ``p`` until the L1 change of one step is below ``tol`` (checked every
+    :data:`_CHECK_EVERY` steps): ``(pi / sum, iterations, converged)``."""
     pi = p.copy()
-    jump = (1.0 - damping) * p
     for it in range(1, max_iter + 1):
-        new = WdT @ pi
-        new += jump
+        new = step(pi)
         if it % _CHECK_EVERY == 0 or it == max_iter:
             delta = float(np.abs(new - pi).sum())
             pi = new
@@ -750,16 +749,28 @@ def _pagerank(WdT, p: np.ndarray, damping: float, tol: float, max_iter: int):
     return pi / pi.sum(), max_iter, False
 
 
+def _pagerank(WdT, p: np.ndarray, damping: float, tol: float, max_iter: int):
+    """``pi <- (1 - d) p + (d W^T) pi`` with ``WdT = d W^T`` precomputed."""
+    jump = (1.0 - damping) * p
+
+    def step(pi: np.ndarray) -> np.ndarray:
+        new = WdT @ pi
+        new += jump
+        return new
+
+    return _iterate(step, p, tol, max_iter)
+
+
 def _divrank(S, a_deg: np.ndarray, p: np.ndarray, alpha: float, lam: float, tol: float, max_iter: int):
     """Pointwise DivRank on the symmetric weights ``S`` with ``a_deg = alpha / rowsum(S)``.
 
     ``alpha W pi = a_deg * (S pi)`` and, ``S`` being symmetric, ``alpha W^T x = S (a_deg * x)``:
     one matrix serves both products (it stays in cache; two stored transposes did not).
     """
-    pi = p.copy()
     stay = 1.0 - alpha
     jump = (1.0 - lam) * p
-    for it in range(1, max_iter + 1):
+
+    def step(pi: np.ndarray) -> np.ndarray:
         D = S @ pi
         D *= a_deg  # D(u) = sum_v p0(u, v) pi(v), p0 = alpha W + (1 - alpha) I
         D += stay * pi
@@ -769,14 +780,9 @@ def _divrank(S, a_deg: np.ndarray, p: np.ndarray, alpha: float, lam: float, tol:
         new *= pi
         new *= lam
         new += jump
-        if it % _CHECK_EVERY == 0 or it == max_iter:
-            delta = float(np.abs(new - pi).sum())
-            pi = new
-            if delta < tol:
-                return pi / pi.sum(), it, True
-        else:
-            pi = new
-    return pi / pi.sum(), max_iter, False
+        return new
+
+    return _iterate(step, p, tol, max_iter)
 
 
 def pagerank(sim, prior: np.ndarray, damping: float = 0.85, tol: float = 1e-6,
@@ -788,7 +794,7 @@ def pagerank(sim, prior: np.ndarray, damping: float = 0.85, tol: float = 1e-6,
     ``pi <- (1 - d) p + d W^T pi`` from ``p`` until the L1 change is below ``tol``.
     """
     S, p, deg = _check_walk_inputs(sim, prior)
-    return _pagerank(_transition(S, deg, damping)[1], p, damping, tol, max_iter)
+    return _pagerank(_transition_t(S, deg, damping), p, damping, tol, max_iter)
 
 
 def divrank(sim, prior: np.ndarray, alpha: float = 0.6, lam: float = 0.9, tol: float = 1e-6,
@@ -951,7 +957,7 @@ class Ranker:
         self.metric_columns.setflags(write=False)
         self.metric_scales = scales
         self._labels: dict[int, np.ndarray] = {}
-        self._walk_cache: dict[float, tuple] = {}
+        self._walk_cache: dict[float, Any] = {}
 
     # ---- P and prior
 
@@ -998,9 +1004,9 @@ class Ranker:
         return P
 
     def _transitions(self, scale: float):
-        """``(scale W, scale W^T)`` of the ranking graph, kept per ``scale`` (damping or alpha)."""
+        """``scale W^T`` of the ranking graph (PageRank), kept per damping ``scale``."""
         if scale not in self._walk_cache:
-            self._walk_cache[scale] = _transition(self.graph, self._deg, scale)
+            self._walk_cache[scale] = _transition_t(self.graph, self._deg, scale)
         return self._walk_cache[scale]
 
     # ---- clusters
@@ -1031,7 +1037,7 @@ class Ranker:
         else:
             with _one_blas_thread(not sp.issparse(self.graph)):
                 if method == "pagerank":
-                    scores, iterations, converged = _pagerank(self._transitions(config.damping)[1], prior,
+                    scores, iterations, converged = _pagerank(self._transitions(config.damping), prior,
                                                               config.damping, config.tol, config.max_iter)
                 else:
                     scores, iterations, converged = _divrank(self.graph, config.alpha / self._deg, prior,

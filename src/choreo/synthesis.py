@@ -288,22 +288,22 @@ class Cascade:
     @cached_property
     def pack_leave(self) -> np.ndarray:
         """``(slots, 3)`` complex ``[E.r, E.p, e]``: leaving a node forwards."""
-        return np.stack([self.f_E.r, self.f_E.p, self.f_e + 0j], axis=1).astype(np.complex64)
+        return _pack(self.f_E, self.f_e)
 
     @cached_property
     def pack_arrive(self) -> np.ndarray:
         """``(slots, 3)`` complex ``[S^-1.r, S^-1.p, -s]``: arriving at a node forwards."""
-        return np.stack([self.f_Sinv.r, self.f_Sinv.p, -self.f_s + 0j], axis=1).astype(np.complex64)
+        return _pack(self.f_Sinv, -self.f_s)
 
     @cached_property
     def pack_back_leave(self) -> np.ndarray:
         """``(slots, 3)`` complex ``[S.r, S.p, s]``: leaving a node backwards (against time)."""
-        return np.stack([self.f_S.r, self.f_S.p, self.f_s + 0j], axis=1).astype(np.complex64)
+        return _pack(self.f_S, self.f_s)
 
     @cached_property
     def pack_back_arrive(self) -> np.ndarray:
         """``(slots, 3)`` complex ``[E^-1.r, E^-1.p, -e]``: arriving at a node backwards."""
-        return np.stack([self.f_Einv.r, self.f_Einv.p, -self.f_e + 0j], axis=1).astype(np.complex64)
+        return _pack(self.f_Einv, -self.f_e)
 
     @property
     def pack_path(self) -> np.ndarray:
@@ -367,6 +367,11 @@ class Cascade:
 
     def with_masks(self, masks: Sequence[np.ndarray]) -> Cascade:
         return dataclasses.replace(self, masks=tuple(np.asarray(m, bool) for m in masks))
+
+
+def _pack(t: Transform2D, seconds: np.ndarray) -> np.ndarray:
+    """``(slots, 3)`` complex64 ``[t.r, t.p, seconds]``: a transform and a time, one row per slot."""
+    return np.stack([t.r, t.p, seconds + 0j], axis=1).astype(np.complex64)
 
 
 def _role_clips(db, verb: str, role: str, event: Event, filter_role: str | None = None) -> np.ndarray:
