@@ -155,16 +155,52 @@ def test_result_minimizes_the_documented_energy():
             assert _spatial_energy(cfg, g0, trial, its) >= best * (1 - 1e-6)
 
 
-def test_subsampled_solve_agrees_with_the_per_frame_solve():
-    a, b = walker("A", 0.0), walker("B", 3.0)
-    its = [Interaction(0, 150, 1, 150, (2.0, 0.0, 0.2)), Interaction(1, 400, 0, 402, (-2.6, 0.3, 0.0))]
-    full = edit([a, b], its)
-    sub = edit([a, b], its, EditConfig(subsample=5))
-    assert sub.info["unknowns_spatial"] < full.info["unknowns_spatial"] / 4
-    assert sub.after.position.max() < 0.05 * full.before.position.max()
-    for f, s in zip(full.root_offsets, sub.root_offsets):
-        assert np.abs(f - s).max() < 0.02
-        assert np.abs(np.diff(s[:, :2], 2, axis=0)).max() < 3e-3  # cubic B-spline: no kinks at knots
+# --------------------------------------------------------------------------- linear algebra
+
+
+def _dense_from_band(ab: np.ndarray) -> np.ndarray:
+    n = ab.shape[1]
+    a = np.zeros((n, n))
+    for d in range(ab.shape[0]):
+        j = np.arange(n - d)
+        a[j + d, j] = a[j, j + d] = ab[d, j]
+    return a
+
+
+@pytest.mark.parametrize("coupled", [[], [0, 5, 39], [1, 19, 20, 21, 59]])  # incl. first / last unknowns, segment edges
+def test_banded_solver_equals_the_dense_solve(coupled):
+    from choreo.editing import _Banded, _BandGram
+
+    rng = np.random.default_rng(3)
+    segments, n, bw = [(0, 20), (20, 45), (45, 60)], 60, 4
+    # rows of single segments: random entries within the band, like Laplacian rows of one track
+    cols = np.concatenate([a + np.sort(rng.choice(b - a, (b - a, 3)), axis=1) for a, b in segments])
+    cols = cols[np.ptp(cols, axis=1) <= bw]
+    vals = rng.normal(size=cols.shape)
+    ab = _BandGram(cols, n, bw)(vals)
+    ab[0] += 1e-3  # a weak anchor: nearly singular alone, as in editing
+    r = np.zeros((cols.shape[0], n))
+    np.add.at(r, (np.repeat(np.arange(len(cols)), 3), cols.ravel()), vals.ravel())
+    assert np.allclose(_dense_from_band(ab), r.T @ r + 1e-3 * np.eye(n))  # the band holds R^T R
+    u = np.zeros((2 * len(coupled), n))  # interaction rows: heavy, each on two coupled unknowns
+    for k, c in enumerate(coupled):
+        u[2 * k, [c, coupled[(k + 1) % len(coupled)]]] = [10.0, -10.0]
+        u[2 * k + 1, c] = 3.0
+    full = _dense_from_band(ab) + u.T @ u
+    b = rng.normal(size=(n, 2))
+    x = _Banded(ab, u, segments).solve(b)
+    assert np.allclose(full @ x, b, rtol=0, atol=1e-9 * np.abs(b).max())
+    assert np.allclose(_Banded(ab, u, segments).solve(b[:, 0]), x[:, 0])
+
+
+def test_banded_solver_refuses_a_matrix_that_is_not_positive_definite():
+    from choreo.editing import _Banded
+
+    ab = np.zeros((3, 10))
+    ab[0] = 1.0
+    ab[0, 4] = -1.0
+    with pytest.raises(np.linalg.LinAlgError):
+        _Banded(ab, None, [(0, 10)])
 
 
 # --------------------------------------------------------------------------- temporal

@@ -35,10 +35,13 @@ Eq. 8 moves body parts rigidly with their root: part ``m`` of ``i`` at frame ``k
 from the track's joint positions (:data:`choreo.annotations.BODY_PARTS`, canonical joints).
 
 Solution, all in displacement form (unknown = change from the assembled trajectory, so no
-constraint means exactly no change), every linear system as sparse normal equations
-factorized by SuperLU:
+constraint means exactly no change), every linear system as normal equations whose rows of
+single tracks are banded (a frame meets its neighbours within two frames) and whose few
+interaction rows couple tracks at a few frames; each is factorized by banded Cholesky with
+the interaction frames' unknowns eliminated last (:class:`_Banded`; several times faster than
+a general sparse LU here and as stable):
 
-1. headings alone: the heading rows are linear -> one sparse least-squares solve;
+1. headings alone: the heading rows are linear -> one least-squares solve;
 2. positions with the headings of step 1: the rotated Laplacian targets and the Eq. 6
    translation rows become linear -> one solve (real matrix, complex right-hand side);
 3. up to ``gauss_newton_iterations`` Newton steps on the whole energy, headings and positions
@@ -52,19 +55,13 @@ factorized by SuperLU:
    of ``i`` swings ``j``'s required place (by ``|T_p|`` per radian) and how Eq. 8 parts move;
    on scenes with partners about 1 m apart their energy is 15-20 % above the optimum.
 
-Sub-sampling (Kim et al.'s acceleration, mentioned in the paper's performance discussion):
-with ``subsample = s > 1`` the spatial displacement of each track is a uniform cubic B-spline
-with a knot every ``s`` frames (C2, so no kinks at knots; tracks shorter than ``4 s`` frames keep
-one unknown a frame); the energy and the constraints are still evaluated at every frame, only
-the unknowns shrink about ``s`` times.  The time warp is always solved per frame.
-
 Temporal energy (per character, coupled by Eq. 7)::
 
     E_t = time_laplacian * sum_k (D2 t_k - D2 ~t_k)^2 + time_anchor * sum_k (t_k - ~t_k)^2
         + sum_interactions w * eq7_time * (t_i^k - t_j^l)^2                             (Eq. 7)
     subject to  t_{k+1} - t_k >= min_step  (monotone)
 
-solved exactly (times come out monotone up to rounding, 1e-12 s): the unconstrained sparse
+solved exactly (times come out monotone up to rounding, 1e-12 s): the unconstrained
 solve; when it breaks monotonicity, a primal-dual active-set method (increments in the active
 set are held at ``min_step`` by elimination: the frames they join move together) and, should
 that not settle within ``time_pdas_iterations``, a primal active-set method from the feasible
@@ -85,7 +82,8 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
+from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpbtrf, dpbtrs, dtbtrs
 
 from .annotations import BODY_PARTS
 from .ground import compose, from_ground, inverse, wrap_angle
@@ -209,7 +207,6 @@ class EditConfig:
     #: Eq. 8 residuals 5 % larger.
     gauss_newton_iterations: int = 2
     gauss_newton_tolerance: float = 1e-3  # stop when a step gains (or promises) less than this fraction of the energy
-    subsample: int = 1  # frames between B-spline knots of the spatial displacement; 1 = every frame
     time_pdas_iterations: int = 30  # primal-dual active-set cap before the primal active-set fallback
     time_primal_iterations: int = 5000  # cap of the primal active-set method (its iterates are always monotone)
     capsules: tuple[tuple[str, str, float], ...] = CAPSULES  # interpenetration bodies (canonical joints, m)
@@ -223,8 +220,8 @@ class EditConfig:
         for name in ("eq6_position", "eq6_angle", "eq8_distance", "eq7_time", "penetration_tolerance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"EditConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.subsample < 1 or self.gauss_newton_iterations < 0 or self.time_pdas_iterations < 0:
-            raise ValueError("EditConfig: subsample must be >= 1, iteration counts >= 0")
+        if self.gauss_newton_iterations < 0 or self.time_pdas_iterations < 0:
+            raise ValueError("EditConfig: iteration counts must be >= 0")
         if not self.fps > 0:
             raise ValueError(f"EditConfig.fps must be > 0, got {self.fps!r}")
 
@@ -317,7 +314,7 @@ class EditResult:
         }
 
 
-# --------------------------------------------------------------------------- layout and operators
+# --------------------------------------------------------------------------- layout and linear algebra
 
 
 class _Layout:
@@ -332,14 +329,22 @@ class _Layout:
         self.interior = np.flatnonzero((self.local >= 1) & (self.local <= sizes[self.owner] - 2))
         #: link g joins frames g and g + 1 of the same track
         self.links = np.flatnonzero(self.owner[:-1] == self.owner[1:]) if self.n > 1 else np.zeros(0, int)
+        #: frames of each interior frame's second difference, ``(m, 3)``
+        self.stencil = self.interior[:, None] + np.arange(-1, 2)
 
     def d2(self) -> sp.csr_matrix:
         """Second difference at interior frames, ``(m, n)``."""
-        g = self.interior
-        rows = np.repeat(np.arange(len(g)), 3)
-        cols = (g[:, None] + np.array([-1, 0, 1])).ravel()
-        vals = np.tile([1.0, -2.0, 1.0], len(g))
-        return sp.csr_matrix((vals, (rows, cols)), shape=(len(g), self.n))
+        m = len(self.interior)
+        vals = np.tile(_D2, m)
+        return sp.csr_matrix((vals, (np.repeat(np.arange(m), 3), self.stencil.ravel())), shape=(m, self.n))
+
+    def segments(self, dof: int = 1, interleaved: bool = True) -> list[tuple[int, int]]:
+        """Each track's range of unknowns when every frame has ``dof`` of them: ``dof``
+        consecutive unknowns a frame (``interleaved``) or ``dof`` stacked copies of the frame axis."""
+        ends = self.starts + self.sizes
+        if interleaved:
+            return [(dof * a, dof * b) for a, b in zip(self.starts, ends)]
+        return [(k * self.n + a, k * self.n + b) for k in range(dof) for a, b in zip(self.starts, ends)]
 
     def split(self, a: np.ndarray) -> tuple[np.ndarray, ...]:
         return tuple(np.split(a, self.starts[1:]))
@@ -348,55 +353,104 @@ class _Layout:
         return np.bincount(self.owner[self.interior], weights=values_at_interior, minlength=len(self.sizes))
 
 
-def _bspline_basis(layout: _Layout, s: int) -> sp.csr_matrix:
-    """Block-diagonal basis ``(n, K)`` of the spatial displacement (frames from control values).
-
-    With ``s > 1`` a track's displacement is a uniform cubic B-spline with ``ceil((F - 1) / s)``
-    intervals of ``s`` frames (``+ 3`` control points); tracks shorter than ``4 s`` frames, and
-    every track when ``s == 1``, keep one unknown a frame (identity).
-    """
-    sizes = layout.sizes
-    sub = (s > 1) & (sizes >= 4 * s)
-    n_int = np.where(sub, -(-(sizes - 1) // s), 0)
-    k_per = np.where(sub, n_int + 3, sizes)
-    col0 = np.concatenate([[0], np.cumsum(k_per)])
-    own, k = layout.owner, layout.local
-    spl = sub[own]
-    x = k / s
-    j0 = np.minimum(np.floor(x), n_int[own] - 1).astype(int)
-    u = x - j0
-    w = np.stack([(1 - u) ** 3, 3 * u**3 - 6 * u**2 + 4, -3 * u**3 + 3 * u**2 + 3 * u + 1, u**3], -1) / 6.0
-    cols = col0[own][:, None] + j0[:, None] + np.arange(4)
-    rows = np.repeat(np.arange(layout.n), 4).reshape(-1, 4)
-    ident = np.flatnonzero(~spl)
-    r = np.concatenate([rows[spl].ravel(), ident])
-    c = np.concatenate([cols[spl].ravel(), col0[own[ident]] + k[ident]])
-    v = np.concatenate([w[spl].ravel(), np.ones(len(ident))])
-    return sp.csr_matrix((v, (r, c)), shape=(layout.n, int(col0[-1])))
+_D2 = np.array([1.0, -2.0, 1.0])  # second-difference stencil
 
 
-class _Solver:
-    """Solves the normal equations ``(H + C^T C) x = b`` of this module.
+class _BandGram:
+    """The lower band of ``G = R^T R`` for rows ``R`` with entries in fixed columns.
 
-    ``H`` ``(n, n)`` holds the rows of single tracks (banded per track), ``C`` ``(m, n)`` the
-    interaction rows coupling tracks (or None).  The sum is factorized once by sparse LU
-    (SuperLU, minimum-degree ordering of ``A^T + A``, diagonal pivots: the matrix is symmetric);
-    raises ``numpy.linalg.LinAlgError`` when it is not positive definite.  (A banded Cholesky per
-    track with a Woodbury update for ``C`` was tried: no faster here, 100-300 coupling rows.)
+    ``cols (rows, q)``: the columns of each row's ``q`` entries (they may repeat: entries of a
+    row in one column add); every row must span at most ``u`` columns.  :meth:`__call__` takes
+    the values ``(rows, q)`` and returns ``G``'s band ``(u + 1, n)`` in LAPACK lower storage
+    (``ab[d, c] = G[c + d, c]``).  Where the products land is worked out once.
     """
 
-    def __init__(self, h: sp.spmatrix, c: sp.spmatrix | None = None) -> None:
-        m = sp.csc_matrix(h) if c is None or not c.shape[0] else sp.csc_matrix(h + c.T @ c)
-        try:
-            self.lu = splu(m, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        except RuntimeError as e:  # exactly singular
-            raise np.linalg.LinAlgError(str(e)) from None
-        if not np.all(self.lu.U.diagonal() > 0):
-            raise np.linalg.LinAlgError("normal matrix not positive definite")
+    def __init__(self, cols: np.ndarray, n: int, u: int) -> None:
+        a, b = np.triu_indices(cols.shape[1])
+        ca, cb = cols[:, a], cols[:, b]
+        d = np.abs(ca - cb)
+        if d.max(initial=0) > u:
+            raise ValueError(f"_BandGram: a row spans {int(d.max())} columns, more than the band {u}")
+        self.a, self.b, self.n, self.u = a, b, n, u
+        self.index = (d * n + np.minimum(ca, cb)).ravel()
+        self.factor = np.where((a != b) & (d == 0), 2.0, 1.0)  # two products of one row on one diagonal entry
+
+    def __call__(self, vals: np.ndarray) -> np.ndarray:
+        w = (vals[:, self.a] * vals[:, self.b] * self.factor).ravel()
+        return np.bincount(self.index, weights=w, minlength=(self.u + 1) * self.n).reshape(self.u + 1, self.n)
+
+
+class _Banded:
+    """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few dense coupling rows ``U``.
+
+    ``A`` is given by its lower band ``(u + 1, N)`` (:class:`_BandGram` storage) and is
+    block-diagonal over ``segments`` (the tracks: a frame is coupled to its neighbours only);
+    ``U`` ``(r, N)`` holds the interaction rows that couple tracks.  The matrix is factorized by
+    block Cholesky with the unknowns the interaction rows touch (the interface ``I``) eliminated
+    last: the rest ``R`` keeps ``A``'s band (LAPACK ``pbtrf`` of ``A`` with the interface rows
+    and columns replaced by the identity), ``W = L_R^-1 A_RI`` takes one triangular solve per
+    interface unknown, within its own segment (so ``W^T W`` is block-diagonal by segment), and
+    the interface's Schur complement ``A_II + (U^T U)_II - W^T W`` is small and dense.  This is
+    Cholesky of the whole matrix in another order, so as stable as that (a Woodbury update of
+    ``A`` is not: ``A`` alone is nearly singular -- the weak anchors -- and its solution cancels
+    against the update).  Raises ``numpy.linalg.LinAlgError`` when the matrix is not positive
+    definite.  (SuperLU on the whole sparse matrix took several times longer here: ~2,600
+    frames, 20-odd interaction rows.)
+    """
+
+    def __init__(self, ab: np.ndarray, u: np.ndarray | None, segments: Sequence[tuple[int, int]]) -> None:
+        bw, N = ab.shape[0] - 1, ab.shape[1]
+        iface = np.zeros(0, int) if u is None or not len(u) else np.flatnonzero(np.any(u != 0, axis=0))
+        self.iface = iface
+        k = len(iface)
+        # A's columns at the interface (their band entries); then A_RR in place: interface rows
+        # and columns of the band cleared, unit diagonal
+        a_ri = np.zeros((N, k))
+        m = np.arange(k)
+        for d in range(-bw, bw + 1):
+            nb = iface + d
+            ok = (nb >= 0) & (nb < N)
+            a_ri[nb[ok], m[ok]] = ab[abs(d), np.minimum(nb, iface)[ok]]
+        a_ii = a_ri[iface]
+        a_ri[iface] = 0.0
+        if k:
+            ab = ab.copy()
+            ab[:, iface] = 0.0
+            for d in range(1, bw + 1):
+                ab[d, iface[iface >= d] - d] = 0.0  # A[i, i - d]
+            ab[0, iface] = 1.0
+        self.l, info = dpbtrf(ab, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
+        if not k:
+            return
+        w = np.zeros((N, k))
+        wtw = np.zeros((k, k))
+        bounds = np.asarray(segments, int).reshape(-1, 2)
+        owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
+        for sg in np.unique(owner):
+            cols = np.flatnonzero(owner == sg)
+            a, b = bounds[sg]
+            st = max(a, int(iface[cols].min()) - bw)  # A_RI's first entry in these columns
+            w[st:b, cols], _ = dtbtrs(self.l[:, st:b], a_ri[st:b, cols], uplo="L")
+            wtw[np.ix_(cols, cols)] = w[st:b, cols].T @ w[st:b, cols]
+        self.w = w
+        self.schur = cho_factor(a_ii + u[:, iface].T @ u[:, iface] - wtw, check_finite=False)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """``x`` ``(n,)`` or ``(n, r)`` for ``rhs`` of the same shape."""
-        return self.lu.solve(np.asarray(rhs, dtype=float))
+        """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape."""
+        b = np.asarray(rhs, dtype=float)
+        b2 = b if b.ndim == 2 else b[:, None]
+        if not len(self.iface):
+            x, _ = dpbtrs(self.l, b2, lower=1)
+        else:
+            b_r = b2.copy()
+            b_r[self.iface] = 0.0
+            y, _ = dtbtrs(self.l, b_r, uplo="L")
+            x_i = cho_solve(self.schur, b2[self.iface] - self.w.T @ y, check_finite=False)
+            x, _ = dtbtrs(self.l, y - self.w @ x_i, uplo="L", trans="T")
+            x[self.iface] = x_i
+        return x if b.ndim == 2 else x[:, 0]
 
 
 # --------------------------------------------------------------------------- constraints
@@ -472,13 +526,13 @@ def _constraints(tracks: Sequence[Track], interactions: Sequence[Interaction], l
     )
 
 
-def _pair_rows(gi: np.ndarray, gj: np.ndarray, scale: np.ndarray, n: int) -> sp.csr_matrix:
-    """Rows ``scale * (x[gj] - x[gi])``, ``(len(gi), n)``."""
-    m = len(gi)
-    rows = np.repeat(np.arange(m), 2)
-    cols = np.stack([gj, gi], -1).ravel()
-    vals = (scale[:, None] * np.array([1.0, -1.0])).ravel()
-    return sp.csr_matrix((vals, (rows, cols)), shape=(m, n))
+def _pair_dense(gi: np.ndarray, gj: np.ndarray, scale: np.ndarray, n: int) -> np.ndarray:
+    """Rows ``scale * (x[gj] - x[gi])`` as a dense ``(len(gi), n)`` array (``gi != gj``)."""
+    out = np.zeros((len(gi), n))
+    r = np.arange(len(gi))
+    out[r, gj] = scale
+    out[r, gi] = -scale
+    return out
 
 
 def _eq8_distance(con: _Constraints, theta: np.ndarray, dtheta: np.ndarray, p: np.ndarray):
@@ -518,30 +572,49 @@ _MAX_STEP_HEADING = 0.5  # rad, largest heading change of one Newton step (see g
 _MAX_STEP_POSITION = 0.5  # m, largest position change of one Newton step
 
 
-class _Spatial:
-    """The spatial problem on the concatenated axis; unknowns are displacements ``B c``.
+class _Linearized(NamedTuple):
+    """The spatial energy's derivatives at one point (see :meth:`_Spatial.residual`)."""
 
-    In the joint problem the unknowns of frame ``g`` are columns ``3 g + (0, 1, 2)`` =
-    ``(theta, z, x)``, so each track's normal matrix is banded.
+    grad: np.ndarray  # (3 n,) J^T r over all rows, interleaved (theta, z, x) per frame
+    gram: np.ndarray | None  # (7, 3 n) lower band of J_w^T J_w (the rows of single tracks), or None
+    j_c: np.ndarray  # (r, 3 n) dense Jacobian of the interaction rows
+    h: np.ndarray  # (n,) diagonal second-order term sum_m r_m d^2 r_m / d theta_g^2
+
+
+class _Spatial:
+    """The spatial problem on the concatenated axis; unknowns are per-frame displacements.
+
+    In the joint problem the unknowns of frame ``g`` are ``3 g + (0, 1, 2)`` = ``(theta, z, x)``,
+    so the rows of single tracks (Laplacians, anchors) give a banded normal matrix (band 6) and
+    the interaction rows are a few dense rows on top (:class:`_Banded`).
     """
 
     def __init__(self, layout: _Layout, ground: np.ndarray, con: _Constraints, cfg: EditConfig) -> None:
         self.layout, self.con, self.cfg = layout, con, cfg
+        n, m = layout.n, len(layout.interior)
         self.theta0 = np.concatenate([np.unwrap(g) for g in layout.split(ground[:, 2])])
         self.p0 = ground[:, 1] + 1j * ground[:, 0]
         self.D2 = layout.d2()
-        self.B = _bspline_basis(layout, cfg.subsample)
-        self.DB = (self.D2 @ self.B).tocsr()
-        self.BtB = (self.B.T @ self.B).tocsr()
+        self.D2T = self.D2.T.tocsr()
         self.L0t = self.D2 @ self.theta0
         self.L0p = self.D2 @ self.p0
         self.sw = np.sqrt(con.weight)
-        self.pair = _pair_rows(con.gi, con.gj, np.ones(len(con.gi)), layout.n) @ self.B  # (n_c, K): x_j - x_i
-        self._p_solver: _Solver | None = None
-
-    def _shape_matrix(self, scale: float) -> sp.csr_matrix:
-        cfg = self.cfg
-        return scale * (cfg.laplacian * (self.DB.T @ self.DB) + cfg.anchor * self.BtB)
+        self.pair = _pair_dense(con.gi, con.gj, np.ones(len(con.gi)), n)  # (n_c, n): x_j - x_i
+        # Q = laplacian D2^T D2 + anchor I per track (pentadiagonal): the matrix of headings
+        # (times angle_weight) and of positions for fixed headings
+        st, g = layout.stencil, layout.interior
+        sl = np.sqrt(cfg.laplacian)
+        q = _BandGram(st, n, 2)(np.broadcast_to(sl * _D2, (m, 3)))
+        q[0] += cfg.anchor
+        self.q = q
+        # rows of J_w that do not depend on the point: heading Laplacians and the anchors
+        g0 = _BandGram(3 * st, 3 * n, 6)(np.broadcast_to(sl * np.sqrt(cfg.angle_weight) * _D2, (m, 3)))
+        g0[0] += np.tile([cfg.anchor * cfg.angle_weight, cfg.anchor, cfg.anchor], n)
+        self._gram0 = g0
+        # the rotated-Laplacian rows: (z or x stencil, theta of the frame)
+        self._gram_p = _BandGram(np.concatenate([np.column_stack([3 * st + 1, 3 * g]),
+                                                 np.column_stack([3 * st + 2, 3 * g])]), 3 * n, 6)
+        self._p_solver: _Banded | None = None
 
     # -- the two linear stages
     def headings(self) -> np.ndarray:
@@ -550,47 +623,46 @@ class _Spatial:
         if not len(con.gi):
             return self.theta0.copy()
         s = np.sqrt(cfg.eq6_angle) * self.sw
-        c = sp.diags(s) @ self.pair
+        c = s[:, None] * self.pair
         err = wrap_angle(self.theta0[con.gj] - self.theta0[con.gi] - con.t_theta)
-        solver = _Solver(self._shape_matrix(cfg.angle_weight), c)
-        return self.theta0 + self.B @ solver.solve(c.T @ (-s * err))
+        solver = _Banded(cfg.angle_weight * self.q, c, self.layout.segments())
+        return self.theta0 + solver.solve(c.T @ (-s * err))
 
     def positions(self, theta: np.ndarray) -> np.ndarray:
         """Step 2: the best positions for headings ``theta`` without Eq. 8 rows (linear; the
         matrix does not depend on ``theta``, so it is factorized once and reused)."""
         cfg, con = self.cfg, self.con
         s = np.sqrt(cfg.eq6_position) * self.sw
-        c = sp.diags(s) @ self.pair
+        c = s[:, None] * self.pair
         if self._p_solver is None:
-            self._p_solver = _Solver(self._shape_matrix(1.0), c)
+            self._p_solver = _Banded(self.q, c, self.layout.segments())
         dth = (theta - self.theta0)[self.layout.interior]
-        lap = cfg.laplacian * (self.DB.T @ ((np.exp(1j * dth) - 1.0) * self.L0p))
+        lap = cfg.laplacian * (self.D2T @ ((np.exp(1j * dth) - 1.0) * self.L0p))
         target = np.exp(1j * theta[con.gi]) * con.t_p
         rhs = lap + c.T @ (s * (target - (self.p0[con.gj] - self.p0[con.gi])))
         if not np.any(rhs):
             return self.p0.copy()
         x = self._p_solver.solve(np.stack([rhs.real, rhs.imag], -1))
-        return self.p0 + self.B @ (x[:, 0] + 1j * x[:, 1])
+        return self.p0 + x[:, 0] + 1j * x[:, 1]
 
     # -- the joint nonlinear problem
-    def residual(self, theta: np.ndarray, p: np.ndarray, jacobian: bool):
-        """Residuals of the whole spatial energy: ``(r_within, r_coupling, J_within, J_coupling, h)``.
+    def residual(self, theta: np.ndarray, p: np.ndarray, jacobian: bool, gram: bool = True):
+        """Residuals of the whole spatial energy: ``(r_within, r_coupling, linearized)``.
 
         ``r_within`` are the rows of single tracks (Laplacians, anchors), ``r_coupling`` the
-        interaction rows (Eq. 6 angle, Eq. 6 translation real and imaginary, Eq. 8); the Jacobians
-        are w.r.t. the interleaved frame unknowns ``(theta, z, x)`` (columns ``3 g + dof``) and ``h``
-        ``(n,)`` the diagonal second-order term ``sum_m r_m d^2 r_m / d theta_g^2`` (Newton).
+        interaction rows (Eq. 6 angle, Eq. 6 translation real and imaginary, Eq. 8).  With
+        ``jacobian``, ``linearized`` is a :class:`_Linearized` (w.r.t. the interleaved frame
+        unknowns ``(theta, z, x)``; its ``gram`` only with ``gram``), else None.
         """
         cfg, con, lay = self.cfg, self.con, self.layout
         n, g = lay.n, lay.interior
-        m = len(g)
         dth = theta - self.theta0
         sl, sa, san = np.sqrt(cfg.laplacian), np.sqrt(cfg.angle_weight), np.sqrt(cfg.anchor)
         w = np.exp(1j * dth[g]) * self.L0p
         lp = self.D2 @ p - w
         dp = p - self.p0
-        r_w = np.concatenate([sl * sa * (self.D2 @ theta - self.L0t), sl * lp.real, sl * lp.imag,
-                              san * sa * dth, san * dp.real, san * dp.imag])
+        ra, rr, ri = sl * sa * (self.D2 @ theta - self.L0t), sl * lp.real, sl * lp.imag
+        r_w = np.concatenate([ra, rr, ri, san * sa * dth, san * dp.real, san * dp.imag])
         gi, gj, e = con.gi, con.gj, con.e8
         s6a = np.sqrt(cfg.eq6_angle) * self.sw
         s6p = np.sqrt(cfg.eq6_position) * self.sw
@@ -603,18 +675,15 @@ class _Spatial:
             parts.append(s8 * (norm - con.d_ref))
         r_c = np.concatenate(parts)
         if not jacobian:
-            return r_w, r_c, None, None, None
-        d2 = self.D2.tocoo()
-        im = np.arange(m)
-        rows = [d2.row, d2.row + m, im + m, d2.row + 2 * m, im + 2 * m]
-        cols = [3 * d2.col, 3 * d2.col + 1, 3 * g, 3 * d2.col + 2, 3 * g]
-        vals = [sl * sa * d2.data, sl * d2.data, sl * w.imag, sl * d2.data, -sl * w.real]
-        ia = np.arange(3 * n)
-        rows.append(3 * m + ia)
-        cols.append((ia % n) * 3 + ia // n)
-        vals.append(np.repeat([san * sa, san, san], n))
-        j_w = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(3 * m + 3 * n, 3 * n))
+            return r_w, r_c, None
+        # J_w^T r_w: the real Laplacian row of frame g is sl (D2 z)_g + sl Im(w_g) theta_g, the
+        # imaginary one sl (D2 x)_g - sl Re(w_g) theta_g (d/dtheta of -exp(i dtheta) L0p)
+        grad = np.empty(3 * n)
+        gt = sl * sa * (self.D2T @ ra) + cfg.anchor * cfg.angle_weight * dth
+        gt[g] += sl * (w.imag * rr - w.real * ri)
+        grad[0::3] = gt
+        grad[1::3] = sl * (self.D2T @ rr) + cfg.anchor * dp.real
+        grad[2::3] = sl * (self.D2T @ ri) + cfg.anchor * dp.imag
         nc = len(gi)
         ic = np.arange(nc)
         rows = [ic, ic, ic + nc, ic + nc, ic + nc, ic + 2 * nc, ic + 2 * nc, ic + 2 * nc]
@@ -628,16 +697,22 @@ class _Spatial:
             cols += [3 * ge + 1, 3 * ge + 2, 3 * ge, 3 * he + 1, 3 * he + 2, 3 * he]
             vals += [f * u.real, f * u.imag, f * np.real(np.conj(u) * 1j * wi),
                      -f * u.real, -f * u.imag, -f * np.real(np.conj(u) * 1j * wj)]
-        j_c = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(len(r_c), 3 * n))
+        j_c = np.zeros((len(r_c), 3 * n))
+        np.add.at(j_c, (np.concatenate(rows), np.concatenate(cols)), np.concatenate(vals))
+        grad += j_c.T @ r_c
+        band = None
+        if gram:
+            c3 = np.broadcast_to(sl * _D2, (len(g), 3))
+            vals_w = np.concatenate([np.column_stack([c3, sl * w.imag]), np.column_stack([c3, -sl * w.real])])
+            band = self._gram0 + self._gram_p(vals_w)
         # rows nonlinear in theta: rotated Laplacians and Eq. 6 translation (diagonal in theta)
         h = np.zeros(n)
-        np.add.at(h, g, cfg.laplacian * np.real(np.conj(lp) * w))
+        h[g] += cfg.laplacian * np.real(np.conj(lp) * w)
         np.add.at(h, gi, s6p**2 * np.real(np.conj(e6p) * v))
-        return r_w, r_c, j_w, j_c, h
+        return r_w, r_c, _Linearized(grad, band, j_c, h)
 
     def cost(self, theta: np.ndarray, p: np.ndarray) -> float:
-        r_w, r_c, _, _, _ = self.residual(theta, p, False)
+        r_w, r_c, _ = self.residual(theta, p, False)
         return float(r_w @ r_w + r_c @ r_c)
 
     def _project(self, theta: np.ndarray, p: np.ndarray, cache: dict) -> np.ndarray:
@@ -645,39 +720,33 @@ class _Spatial:
 
         Every row is linear in ``p`` for fixed headings except Eq. 8's: without Eq. 8 rows this
         is step 2's exact solve (reusing its factorization); with them, one Gauss-Newton step in
-        ``p`` alone from ``p``, whose matrix is factorized once per ``cache`` (one Newton
-        iteration: its line search tries several ``theta``).
+        ``p`` alone from ``p``, whose matrix (``Q`` for ``z`` and for ``x``, stacked, plus the
+        interaction rows) is factorized once per ``cache`` (one Newton iteration: its line
+        search tries several ``theta``).
         """
         if not len(self.con.e8):
             return self.positions(theta)
         n = self.layout.n
-        r_w, r_c, j_w, j_c, _ = self.residual(theta, p, True)
-        zx = np.flatnonzero(np.arange(3 * n) % 3 != 0)  # (z, x) of every frame, interleaved
-        if "b2" not in cache:
-            cache["b2"] = sp.kron(self.B, sp.identity(2), format="csr")
-        b2 = cache["b2"]
-        jw = (j_w[:, zx] @ b2).tocsr()
-        jc = (j_c[:, zx] @ b2).tocsr()
-        grad = jw.T @ r_w + jc.T @ r_c
+        _, _, lin = self.residual(theta, p, True, gram=False)
+        grad = np.concatenate([lin.grad[1::3], lin.grad[2::3]])  # (z..., x...)
         if not np.any(grad):
             return p
         if "solver" not in cache:
-            cache["solver"] = _Solver(jw.T @ jw, jc)
-        d = b2 @ cache["solver"].solve(-grad)
-        return p + d[0::2] + 1j * d[1::2]
+            u = np.hstack([lin.j_c[:, 1::3], lin.j_c[:, 2::3]])
+            cache["solver"] = _Banded(np.hstack([self.q, self.q]), u, self.layout.segments(2, interleaved=False))
+        d = cache["solver"].solve(-grad)
+        return p + d[:n] + 1j * d[n:]
 
-    def _newton_solver(self, jw: sp.csr_matrix, jc: sp.csr_matrix, h: np.ndarray) -> _Solver:
+    def _newton_solver(self, lin: _Linearized) -> _Banded:
         """Factorized Newton matrix (Gauss-Newton plus the diagonal second-order terms), or the
         Gauss-Newton matrix alone where that is not positive definite."""
-        n = self.layout.n
-        gn = (jw.T @ jw).tocsr()
-        h3 = np.zeros(3 * n)
-        h3[0::3] = h
-        b3 = sp.kron(self.B, sp.identity(3), format="csr")
+        ab = lin.gram.copy()
+        ab[0, 0::3] += lin.h
+        segments = self.layout.segments(3)
         try:
-            return _Solver(gn + b3.T @ sp.diags(h3) @ b3, jc)
+            return _Banded(ab, lin.j_c, segments)
         except np.linalg.LinAlgError:
-            return _Solver(gn, jc)
+            return _Banded(lin.gram, lin.j_c, segments)
 
     def gauss_newton(self, theta: np.ndarray, p: np.ndarray, iterations: int):
         """Refine ``(theta, p)`` on the whole spatial energy, Eq. 8 included.
@@ -690,20 +759,17 @@ class _Spatial:
         Returns ``(theta, p, costs)`` with the energy before and after each iteration.
         """
         tol = self.cfg.gauss_newton_tolerance
-        b3 = sp.kron(self.B, sp.identity(3), format="csr")
-        r_w, r_c, j_w, j_c, h = self.residual(theta, p, True)
+        r_w, r_c, lin = self.residual(theta, p, True)
         costs = [float(r_w @ r_w + r_c @ r_c)]
         solver = None
         for _ in range(iterations):
-            jw = (j_w @ b3).tocsr()
-            jc = (j_c @ b3).tocsr()
-            grad = jw.T @ r_w + jc.T @ r_c
+            grad = lin.grad
             accepted = converged = False
             for fresh in (False, True):
                 if not fresh and solver is None:
                     continue
                 if fresh:
-                    solver = self._newton_solver(jw, jc, h)
+                    solver = self._newton_solver(lin)
                 step = solver.solve(-grad)  # not fresh: a chord step with the last factorization
                 if not (np.isfinite(step).all() and step @ grad < 0):
                     continue
@@ -711,16 +777,15 @@ class _Spatial:
                 if fresh and not predicted > tol * costs[-1]:
                     converged = True
                     break
-                full = b3 @ step
                 # a trust region of sorts: an edit never needs more than this in one step, and a
                 # step of nearly singular directions (conflicting constraints) can be far longer
-                big = max(np.abs(full[0::3]).max() / _MAX_STEP_HEADING,
-                          np.abs(full[1::3] + 1j * full[2::3]).max() / _MAX_STEP_POSITION)
+                big = max(np.abs(step[0::3]).max() / _MAX_STEP_HEADING,
+                          np.abs(step[1::3] + 1j * step[2::3]).max() / _MAX_STEP_POSITION)
                 alpha = min(1.0, 1.0 / big) if big > 0 else 1.0
                 cache: dict = {}
                 for _ in range(10):
-                    th2 = theta + alpha * full[0::3]
-                    p2 = self._project(th2, p + alpha * (full[1::3] + 1j * full[2::3]), cache)
+                    th2 = theta + alpha * step[0::3]
+                    p2 = self._project(th2, p + alpha * (step[1::3] + 1j * step[2::3]), cache)
                     c2 = self.cost(th2, p2)
                     if c2 < costs[-1]:
                         accepted = True
@@ -731,7 +796,7 @@ class _Spatial:
             if converged or not accepted:
                 break
             theta, p = th2, p2
-            r_w, r_c, j_w, j_c, h = self.residual(theta, p, True)
+            r_w, r_c, lin = self.residual(theta, p, True)
             costs.append(float(r_w @ r_w + r_c @ r_c))
             if costs[-2] - costs[-1] <= tol * costs[-2]:
                 break
@@ -755,23 +820,32 @@ class _Temporal:
 
     def __init__(self, layout: _Layout, t0: np.ndarray, con: _Constraints, cfg: EditConfig) -> None:
         self.layout, self.cfg, self.t0 = layout, cfg, t0
-        n = layout.n
+        n, m = layout.n, len(layout.interior)
         d2 = layout.d2()
         self.h = (cfg.time_laplacian * (d2.T @ d2) + cfg.time_anchor * sp.identity(n)).tocsr()
+        #: the Laplacian rows ``(m, 3)`` frames and values, for reduced matrices (:meth:`_eqp`)
+        self._rows = (layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3)))
         s = np.sqrt(cfg.eq7_time * con.weight)
-        self.c = sp.diags(s) @ _pair_rows(con.gj, con.gi, np.ones(len(con.gi)), n)  # s (d_i - d_j)
+        self._pairs = (con.gi, con.gj, s)
+        self.c = _pair_dense(con.gj, con.gi, s, n)  # s (d_i - d_j)
         self.rhs = self.c.T @ (-s * (t0[con.gi] - t0[con.gj]))  # rows s (d_i - d_j) = -s (t~_i - t~_j)
-        self.M = (self.h + self.c.T @ self.c).tocsr()
         links = layout.links
         self.lo = cfg.min_step - (t0[links + 1] - t0[links])  # (n_links,) <= 0 for feasible nominal times
         self.info: dict[str, Any] = {}
+
+    def _m(self, d: np.ndarray) -> np.ndarray:
+        """The normal matrix ``H + C^T C`` times ``d``."""
+        return self.h @ d + self.c.T @ (self.c @ d)
 
     def steps(self, d: np.ndarray) -> np.ndarray:
         lk = self.layout.links
         return d[lk + 1] - d[lk]
 
     def _eqp(self, active: np.ndarray) -> np.ndarray:
-        """Minimizer with the links in ``active`` held at their bound (eliminated: joined frames move together)."""
+        """Minimizer with the links in ``active`` held at their bound (eliminated: joined frames move together).
+
+        Joined frames form groups of consecutive frames of one track, so the reduced matrix is
+        still banded (a Laplacian row spans at most three consecutive groups)."""
         lay = self.layout
         n, lk = lay.n, lay.links
         joined = np.zeros(n, bool)
@@ -782,14 +856,19 @@ class _Temporal:
         cum = np.cumsum(inc)
         first = np.flatnonzero(~joined)
         offset = cum - cum[first[group]]
-        z = sp.csr_matrix((np.ones(n), (np.arange(n), group)), shape=(n, len(first)))
-        zt = z.T.tocsr()
-        solver = _Solver(zt @ self.h @ z, self.c @ z)
-        return z @ solver.solve(zt @ (self.rhs - self.M @ offset)) + offset
+        k = len(first)
+        frames, vals = self._rows
+        ab = _BandGram(group[frames], k, 2)(vals)
+        ab[0] += np.bincount(group, minlength=k) * self.cfg.time_anchor
+        gi, gj, s = self._pairs
+        bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
+        solver = _Banded(ab, _pair_dense(group[gj], group[gi], s, k), list(zip(bounds[:-1], bounds[1:])))
+        rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)
+        return solver.solve(rhs)[group] + offset
 
     def _multipliers(self, d: np.ndarray) -> np.ndarray:
         """``d f / d h`` per link (``h`` the increments; ``f`` the energy): the bound multipliers at a solution."""
-        grad = 2.0 * (self.M @ d - self.rhs)
+        grad = 2.0 * (self._m(d) - self.rhs)
         suffix = np.cumsum(grad[::-1])[::-1]  # suffix[m] = sum_{m' >= m} grad
         lay = self.layout
         end = lay.starts + lay.sizes  # one past each track's last frame
@@ -803,7 +882,7 @@ class _Temporal:
             self.info = {"time_method": "none", "time_active": 0, "time_iterations": 0}
             return self.t0.copy()
         tol = 1e-12
-        d = _Solver(self.h, self.c).solve(self.rhs)
+        d = self._eqp(np.zeros(len(self.lo), bool))
         if np.all(self.steps(d) >= self.lo - tol):
             self.info = {"time_method": "unconstrained", "time_active": 0, "time_iterations": 1}
             return self.t0 + d
@@ -917,7 +996,7 @@ def edit(
             for tr, g in zip(tracks, new_g)
         ]
         pens = tuple(find_interpenetrations(edited, new_t, config))
-    info = {"gauss_newton_costs": costs, "unknowns_spatial": 3 * spatial.B.shape[1], **temporal.info}
+    info = {"gauss_newton_costs": costs, "unknowns_spatial": 3 * layout.n, **temporal.info}
     return EditResult(
         ground=new_g, times=new_t, root_offsets=layout.split(offsets),
         spatial_energy=float(es.mean()), temporal_energy=float(et.mean()),
