@@ -169,7 +169,7 @@ def _dense_from_band(ab: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("coupled", [[], [0, 5, 39], [1, 19, 20, 21, 59]])  # incl. first / last unknowns, segment edges
 def test_banded_solver_equals_the_dense_solve(coupled):
-    from choreo.editing import _Banded, _BandGram
+    from choreo.editing import _Banded, _BandGram, _Rows
 
     rng = np.random.default_rng(3)
     segments, n, bw = [(0, 20), (20, 45), (45, 60)], 60, 4
@@ -182,15 +182,22 @@ def test_banded_solver_equals_the_dense_solve(coupled):
     r = np.zeros((cols.shape[0], n))
     np.add.at(r, (np.repeat(np.arange(len(cols)), 3), cols.ravel()), vals.ravel())
     assert np.allclose(_dense_from_band(ab), r.T @ r + 1e-3 * np.eye(n))  # the band holds R^T R
-    u = np.zeros((2 * len(coupled), n))  # interaction rows: heavy, each on two coupled unknowns
+    # interaction rows: heavy, each on two coupled unknowns, and one on a single unknown
+    rows, cols, vals = [], [], []
     for k, c in enumerate(coupled):
-        u[2 * k, [c, coupled[(k + 1) % len(coupled)]]] = [10.0, -10.0]
-        u[2 * k + 1, c] = 3.0
-    full = _dense_from_band(ab) + u.T @ u
+        rows += [2 * k, 2 * k, 2 * k + 1]
+        cols += [c, coupled[(k + 1) % len(coupled)], c]
+        vals += [10.0, -10.0, 3.0]
+    u = _Rows(np.array(rows, int), np.array(cols, int), np.array(vals), 2 * len(coupled))
+    dense_u = np.zeros((u.count, n))
+    np.add.at(dense_u, (u.rows, u.cols), u.vals)
+    full = _dense_from_band(ab) + dense_u.T @ dense_u
     b = rng.normal(size=(n, 2))
     x = _Banded(ab, u, segments).solve(b)
     assert np.allclose(full @ x, b, rtol=0, atol=1e-9 * np.abs(b).max())
     assert np.allclose(_Banded(ab, u, segments).solve(b[:, 0]), x[:, 0])
+    y = b[: u.count, 0]
+    assert np.allclose(u.dot(x[:, 0]), dense_u @ x[:, 0]) and np.allclose(u.tdot(y, n), dense_u.T @ y)
 
 
 def test_banded_solver_refuses_a_matrix_that_is_not_positive_definite():

@@ -78,6 +78,7 @@ and the frames where two characters' bodies interpenetrate (:func:`find_interpen
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
@@ -332,11 +333,17 @@ class _Layout:
         #: frames of each interior frame's second difference, ``(m, 3)``
         self.stencil = self.interior[:, None] + np.arange(-1, 2)
 
+    @cached_property
     def d2(self) -> sp.csr_matrix:
         """Second difference at interior frames, ``(m, n)``."""
         m = len(self.interior)
         vals = np.tile(_D2, m)
         return sp.csr_matrix((vals, (np.repeat(np.arange(m), 3), self.stencil.ravel())), shape=(m, self.n))
+
+    @cached_property
+    def d2t(self) -> sp.csr_matrix:
+        """``d2`` transposed (for products with interior-frame vectors)."""
+        return self.d2.T.tocsr()
 
     def segments(self, dof: int = 1, interleaved: bool = True) -> list[tuple[int, int]]:
         """Each track's range of unknowns when every frame has ``dof`` of them: ``dof``
@@ -380,12 +387,48 @@ class _BandGram:
         return np.bincount(self.index, weights=w, minlength=(self.u + 1) * self.n).reshape(self.u + 1, self.n)
 
 
+class _Rows(NamedTuple):
+    """A few sparse rows ``(count, n)``: ``vals[e]`` at ``(rows[e], cols[e])`` (repeats add)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    count: int
+
+    @staticmethod
+    def pairs(gi: np.ndarray, gj: np.ndarray, scale: np.ndarray) -> _Rows:
+        """Rows ``scale * (x[gj] - x[gi])``."""
+        r = np.arange(len(gi))
+        return _Rows(np.concatenate([r, r]), np.concatenate([gj, gi]), np.concatenate([scale, -scale]), len(gi))
+
+    def dot(self, x: np.ndarray) -> np.ndarray:
+        """``R x`` for a vector ``x``."""
+        return _scatter(self.rows, self.vals * x[self.cols], self.count)
+
+    def tdot(self, y: np.ndarray, n: int) -> np.ndarray:
+        """``R^T y`` ``(n,)`` for ``y`` ``(count,)``."""
+        return _scatter(self.cols, self.vals * y[self.rows], n)
+
+    def remap(self, to: np.ndarray) -> _Rows:
+        """The rows on new columns ``to[col]``; entries whose ``to`` is negative are dropped."""
+        c = to[self.cols]
+        keep = c >= 0
+        return _Rows(self.rows[keep], c[keep], self.vals[keep], self.count)
+
+
+def _scatter(index: np.ndarray, w: np.ndarray, n: int) -> np.ndarray:
+    """``out[index[e]] += w[e]`` into zeros ``(n,)`` (real or complex ``w``)."""
+    if np.iscomplexobj(w):
+        return np.bincount(index, w.real, n) + 1j * np.bincount(index, w.imag, n)
+    return np.bincount(index, w, n)
+
+
 class _Banded:
-    """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few dense coupling rows ``U``.
+    """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few sparse coupling rows ``U``.
 
     ``A`` is given by its lower band ``(u + 1, N)`` (:class:`_BandGram` storage) and is
     block-diagonal over ``segments`` (the tracks: a frame is coupled to its neighbours only);
-    ``U`` ``(r, N)`` holds the interaction rows that couple tracks.  The matrix is factorized by
+    ``U`` (:class:`_Rows`, ``(r, N)``) holds the interaction rows that couple tracks.  The matrix is factorized by
     block Cholesky with the unknowns the interaction rows touch (the interface ``I``) eliminated
     last: the rest ``R`` keeps ``A``'s band (LAPACK ``pbtrf`` of ``A`` with the interface rows
     and columns replaced by the identity), ``W = L_R^-1 A_RI`` takes one triangular solve per
@@ -398,9 +441,9 @@ class _Banded:
     frames, 20-odd interaction rows.)
     """
 
-    def __init__(self, ab: np.ndarray, u: np.ndarray | None, segments: Sequence[tuple[int, int]]) -> None:
+    def __init__(self, ab: np.ndarray, u: _Rows | None, segments: Sequence[tuple[int, int]]) -> None:
         bw, N = ab.shape[0] - 1, ab.shape[1]
-        iface = np.zeros(0, int) if u is None or not len(u) else np.flatnonzero(np.any(u != 0, axis=0))
+        iface = np.zeros(0, int) if u is None else np.unique(u.cols)
         self.iface = iface
         k = len(iface)
         # A's columns at the interface (their band entries); then A_RR in place: interface rows
@@ -428,14 +471,24 @@ class _Banded:
         wtw = np.zeros((k, k))
         bounds = np.asarray(segments, int).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
+        # clusters of interface unknowns within a band of one another (one frame's dofs): W's
+        # columns of a cluster start together, at A_RI's first entry
+        new = np.ones(k, bool)
+        new[1:] = (np.diff(iface) > bw) | (np.diff(owner) != 0)
+        first = np.flatnonzero(new)
+        for c0, c1 in zip(first, np.append(first[1:], k)):
+            b = bounds[owner[c0], 1]
+            st = max(bounds[owner[c0], 0], int(iface[c0]) - bw)
+            w[st:b, c0:c1], _ = dtbtrs(self.l[:, st:b], a_ri[st:b, c0:c1], uplo="L")
         for sg in np.unique(owner):
             cols = np.flatnonzero(owner == sg)
             a, b = bounds[sg]
-            st = max(a, int(iface[cols].min()) - bw)  # A_RI's first entry in these columns
-            w[st:b, cols], _ = dtbtrs(self.l[:, st:b], a_ri[st:b, cols], uplo="L")
+            st = max(a, int(iface[cols[0]]) - bw)
             wtw[np.ix_(cols, cols)] = w[st:b, cols].T @ w[st:b, cols]
         self.w = w
-        self.schur = cho_factor(a_ii + u[:, iface].T @ u[:, iface] - wtw, check_finite=False)
+        uu = np.zeros((u.count, k))
+        np.add.at(uu, (u.rows, np.searchsorted(iface, u.cols)), u.vals)
+        self.schur = cho_factor(a_ii + uu.T @ uu - wtw, check_finite=False)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape."""
@@ -526,15 +579,6 @@ def _constraints(tracks: Sequence[Track], interactions: Sequence[Interaction], l
     )
 
 
-def _pair_dense(gi: np.ndarray, gj: np.ndarray, scale: np.ndarray, n: int) -> np.ndarray:
-    """Rows ``scale * (x[gj] - x[gi])`` as a dense ``(len(gi), n)`` array (``gi != gj``)."""
-    out = np.zeros((len(gi), n))
-    r = np.arange(len(gi))
-    out[r, gj] = scale
-    out[r, gi] = -scale
-    return out
-
-
 def _eq8_distance(con: _Constraints, theta: np.ndarray, dtheta: np.ndarray, p: np.ndarray):
     """Eq. 8 at the current solution: ``(u, norm)`` with ``u`` the horizontal part offset (complex)."""
     e = con.e8
@@ -577,7 +621,7 @@ class _Linearized(NamedTuple):
 
     grad: np.ndarray  # (3 n,) J^T r over all rows, interleaved (theta, z, x) per frame
     gram: np.ndarray | None  # (7, 3 n) lower band of J_w^T J_w (the rows of single tracks), or None
-    j_c: np.ndarray  # (r, 3 n) dense Jacobian of the interaction rows
+    j_c: _Rows  # (r, 3 n) Jacobian of the interaction rows
     h: np.ndarray  # (n,) diagonal second-order term sum_m r_m d^2 r_m / d theta_g^2
 
 
@@ -594,12 +638,12 @@ class _Spatial:
         n, m = layout.n, len(layout.interior)
         self.theta0 = np.concatenate([np.unwrap(g) for g in layout.split(ground[:, 2])])
         self.p0 = ground[:, 1] + 1j * ground[:, 0]
-        self.D2 = layout.d2()
-        self.D2T = self.D2.T.tocsr()
+        self.D2, self.D2T = layout.d2, layout.d2t
         self.L0t = self.D2 @ self.theta0
         self.L0p = self.D2 @ self.p0
         self.sw = np.sqrt(con.weight)
-        self.pair = _pair_dense(con.gi, con.gj, np.ones(len(con.gi)), n)  # (n_c, n): x_j - x_i
+        # interleaved (theta, z, x) unknowns -> stacked (z..., x...) of the positions-only problem
+        self._to_p = np.stack([np.full(n, -1), np.arange(n), n + np.arange(n)], -1).ravel()
         # Q = laplacian D2^T D2 + anchor I per track (pentadiagonal): the matrix of headings
         # (times angle_weight) and of positions for fixed headings
         st, g = layout.stencil, layout.interior
@@ -623,23 +667,23 @@ class _Spatial:
         if not len(con.gi):
             return self.theta0.copy()
         s = np.sqrt(cfg.eq6_angle) * self.sw
-        c = s[:, None] * self.pair
+        c = _Rows.pairs(con.gi, con.gj, s)
         err = wrap_angle(self.theta0[con.gj] - self.theta0[con.gi] - con.t_theta)
         solver = _Banded(cfg.angle_weight * self.q, c, self.layout.segments())
-        return self.theta0 + solver.solve(c.T @ (-s * err))
+        return self.theta0 + solver.solve(c.tdot(-s * err, self.layout.n))
 
     def positions(self, theta: np.ndarray) -> np.ndarray:
         """Step 2: the best positions for headings ``theta`` without Eq. 8 rows (linear; the
         matrix does not depend on ``theta``, so it is factorized once and reused)."""
         cfg, con = self.cfg, self.con
         s = np.sqrt(cfg.eq6_position) * self.sw
-        c = s[:, None] * self.pair
+        c = _Rows.pairs(con.gi, con.gj, s)
         if self._p_solver is None:
             self._p_solver = _Banded(self.q, c, self.layout.segments())
         dth = (theta - self.theta0)[self.layout.interior]
         lap = cfg.laplacian * (self.D2T @ ((np.exp(1j * dth) - 1.0) * self.L0p))
         target = np.exp(1j * theta[con.gi]) * con.t_p
-        rhs = lap + c.T @ (s * (target - (self.p0[con.gj] - self.p0[con.gi])))
+        rhs = lap + c.tdot(s * (target - (self.p0[con.gj] - self.p0[con.gi])), self.layout.n)
         if not np.any(rhs):
             return self.p0.copy()
         x = self._p_solver.solve(np.stack([rhs.real, rhs.imag], -1))
@@ -697,9 +741,8 @@ class _Spatial:
             cols += [3 * ge + 1, 3 * ge + 2, 3 * ge, 3 * he + 1, 3 * he + 2, 3 * he]
             vals += [f * u.real, f * u.imag, f * np.real(np.conj(u) * 1j * wi),
                      -f * u.real, -f * u.imag, -f * np.real(np.conj(u) * 1j * wj)]
-        j_c = np.zeros((len(r_c), 3 * n))
-        np.add.at(j_c, (np.concatenate(rows), np.concatenate(cols)), np.concatenate(vals))
-        grad += j_c.T @ r_c
+        j_c = _Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(r_c))
+        grad += j_c.tdot(r_c, 3 * n)
         band = None
         if gram:
             c3 = np.broadcast_to(sl * _D2, (len(g), 3))
@@ -732,8 +775,8 @@ class _Spatial:
         if not np.any(grad):
             return p
         if "solver" not in cache:
-            u = np.hstack([lin.j_c[:, 1::3], lin.j_c[:, 2::3]])
-            cache["solver"] = _Banded(np.hstack([self.q, self.q]), u, self.layout.segments(2, interleaved=False))
+            cache["solver"] = _Banded(np.hstack([self.q, self.q]), lin.j_c.remap(self._to_p),
+                                      self.layout.segments(2, interleaved=False))
         d = cache["solver"].solve(-grad)
         return p + d[:n] + 1j * d[n:]
 
@@ -821,21 +864,20 @@ class _Temporal:
     def __init__(self, layout: _Layout, t0: np.ndarray, con: _Constraints, cfg: EditConfig) -> None:
         self.layout, self.cfg, self.t0 = layout, cfg, t0
         n, m = layout.n, len(layout.interior)
-        d2 = layout.d2()
-        self.h = (cfg.time_laplacian * (d2.T @ d2) + cfg.time_anchor * sp.identity(n)).tocsr()
         #: the Laplacian rows ``(m, 3)`` frames and values, for reduced matrices (:meth:`_eqp`)
         self._rows = (layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3)))
         s = np.sqrt(cfg.eq7_time * con.weight)
         self._pairs = (con.gi, con.gj, s)
-        self.c = _pair_dense(con.gj, con.gi, s, n)  # s (d_i - d_j)
-        self.rhs = self.c.T @ (-s * (t0[con.gi] - t0[con.gj]))  # rows s (d_i - d_j) = -s (t~_i - t~_j)
+        self.c = _Rows.pairs(con.gj, con.gi, s)  # s (d_i - d_j)
+        self.rhs = self.c.tdot(-s * (t0[con.gi] - t0[con.gj]), n)  # rows s (d_i - d_j) = -s (t~_i - t~_j)
         links = layout.links
         self.lo = cfg.min_step - (t0[links + 1] - t0[links])  # (n_links,) <= 0 for feasible nominal times
         self.info: dict[str, Any] = {}
 
     def _m(self, d: np.ndarray) -> np.ndarray:
-        """The normal matrix ``H + C^T C`` times ``d``."""
-        return self.h @ d + self.c.T @ (self.c @ d)
+        """The normal matrix ``time_laplacian D2^T D2 + time_anchor I + C^T C`` times ``d``."""
+        lay, cfg = self.layout, self.cfg
+        return cfg.time_laplacian * (lay.d2t @ (lay.d2 @ d)) + cfg.time_anchor * d + self.c.tdot(self.c.dot(d), lay.n)
 
     def steps(self, d: np.ndarray) -> np.ndarray:
         lk = self.layout.links
@@ -862,7 +904,7 @@ class _Temporal:
         ab[0] += np.bincount(group, minlength=k) * self.cfg.time_anchor
         gi, gj, s = self._pairs
         bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
-        solver = _Banded(ab, _pair_dense(group[gj], group[gi], s, k), list(zip(bounds[:-1], bounds[1:])))
+        solver = _Banded(ab, _Rows.pairs(group[gj], group[gi], s), list(zip(bounds[:-1], bounds[1:])))
         rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)
         return solver.solve(rhs)[group] + offset
 
@@ -939,7 +981,7 @@ class _Temporal:
 
     def energy_per_track(self, t: np.ndarray) -> np.ndarray:
         lay = self.layout
-        e = (lay.d2() @ (t - self.t0)) ** 2
+        e = (lay.d2 @ (t - self.t0)) ** 2
         return lay.per_track_sum(e) / lay.sizes
 
 
