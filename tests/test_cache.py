@@ -107,6 +107,14 @@ def test_file_digest_follows_contents(tmp_path):
     assert cache.file_digest([p]) != h1
 
 
+def test_file_digest_does_not_depend_on_the_folder(tmp_path):
+    # the same files in another checkout or data location keep their cache key
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "x.yaml").write_text("punch: 1\n")
+    assert cache.file_digest([tmp_path / "a" / "x.yaml"]) == cache.file_digest([tmp_path / "b" / "x.yaml"])
+
+
 def test_prune_keeps_only_the_current_entry(tmp_path):
     k1, k2 = cache.digest(1), cache.digest(2)
     cache.save(tmp_path, "thing", k1, 1, ARRAYS, META)

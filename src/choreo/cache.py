@@ -51,10 +51,14 @@ def digest(*parts: Any) -> str:
 
 
 def file_digest(paths: Iterable[Path]) -> str:
-    """Key over the contents of files (hashed in the given order)."""
+    """Key over the names and contents of files (hashed in the given order).
+
+    Only the file name of each path enters, not its folder: the same files read from another
+    checkout or data location give the same key (callers add relative paths where they matter).
+    """
     h = hashlib.sha256()
     for p in paths:
-        h.update(str(p).encode() + b"\x00")
+        h.update(Path(p).name.encode() + b"\x00")
         with open(p, "rb") as f:
             for block in iter(lambda: f.read(1 << 20), b""):
                 h.update(block)
