@@ -125,3 +125,20 @@ def test_prune_keeps_only_the_current_entry(tmp_path):
     assert cache.entry_dir(tmp_path, "thingy", k1).exists()
     meta = json.loads((cache.entry_dir(tmp_path, "thing", k2) / "meta.json").read_text())
     assert meta["key"] == k2
+
+
+def test_prune_spares_another_process_write_in_progress(tmp_path):
+    import os
+
+    key = cache.digest(1)
+    cache.save(tmp_path, "thing", key, 1, ARRAYS, META)
+    fresh = tmp_path / f".thing-{cache.digest(2)}.abc"  # another process is writing this entry now
+    old = tmp_path / f".thing-{cache.digest(3)}.def"  # left behind by an interrupted write long ago
+    for d in (fresh, old):
+        d.mkdir()
+        (d / "arrays.npz").write_bytes(b"partial")
+    past = os.stat(old).st_mtime - cache.STALE_WRITE_SECONDS - 60
+    os.utime(old, (past, past))
+    cache.prune(tmp_path, "thing", key)
+    assert fresh.exists() and not old.exists()
+

@@ -24,10 +24,15 @@ import os
 import re
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+
+
+#: A half-written entry folder older than this (s) is a leftover of an interrupted write.
+STALE_WRITE_SECONDS = 3600.0
 
 
 class CacheError(RuntimeError):
@@ -100,8 +105,13 @@ def save(cache_dir: Path, kind: str, key: str, version: int, arrays: Mapping[str
         }
         (tmp / "meta.json").write_text(json.dumps(record, sort_keys=True), encoding="utf-8")
         if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
+            shutil.rmtree(final, ignore_errors=True)
+        try:
+            os.replace(tmp, final)
+        except OSError:
+            if not (final / "meta.json").exists():
+                raise
+            shutil.rmtree(tmp, ignore_errors=True)  # another process wrote the same entry meanwhile
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -157,5 +167,11 @@ def prune(cache_dir: Path, kind: str, keep_key: str) -> list[Path]:
             shutil.rmtree(d, ignore_errors=True)
             removed.append(d)
     for d in Path(cache_dir).glob(f".{kind}-*"):
-        shutil.rmtree(d, ignore_errors=True)
+        # leftovers of interrupted writes; a younger one may be another process's write in progress
+        try:
+            stale = time.time() - d.stat().st_mtime > STALE_WRITE_SECONDS
+        except OSError:
+            continue
+        if stale:
+            shutil.rmtree(d, ignore_errors=True)
     return removed
