@@ -572,13 +572,16 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
     pa = _path_arrays(paths)
     counts = pa.counts
     cons: dict[tuple[int, int], np.ndarray] = {}
+    used = []
     for e in range(E_):
         a, b = int(graph.edge_from[e]), int(graph.edge_to[e])
         ca = nodes[a].clips[:, qa[e]]
         cb = nodes[b].clips[:, qb[e]]
         M = counts[ca[:, None], cb[None, :]] > 0
+        used.append((ca[:, None] * len(counts) + cb[None, :])[M])
         key, Mk = ((a, b), M) if a < b else ((b, a), M.T)
         cons[key] = cons[key] & Mk if key in cons else Mk
+    _fill_paths(pa, paths, np.concatenate(used) if used else np.zeros(0, np.int64))
     masks = tuple(np.ones(nd.K, bool) for nd in nodes)
     return Cascade(scene, graph, order, nodes, float(fps), int(paths.n_clips), base, f_clip, f_S, gr.inverse(f_S),
                    f_E, gr.inverse(f_E), f_s, f_e, qa, qb, fb, tb, pa.pair_ptr, paths.transform, paths.steps,
@@ -586,12 +589,17 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
 
 
 class _PathArrays(NamedTuple):
-    """A transition table's paths as the sampler wants them (computed once per table)."""
+    """A transition table's paths as the sampler wants them.
+
+    ``pack`` and ``pack_inv`` are filled per clip pair when a cascade first needs that pair's
+    paths (:func:`_fill_paths`, ``filled (C*C,)``): a scene uses a small part of the table, and
+    packing all of it (11 M paths) took 1.6 s per process."""
 
     pair_ptr: np.ndarray  # (C*C+1,) int64
     counts: np.ndarray  # (C, C) int64
     pack: np.ndarray  # (P, 3) complex64 [T.r, T.p, d]
     pack_inv: np.ndarray  # (P, 3) complex64 [T^-1.r, T^-1.p, -d]
+    filled: np.ndarray  # (C*C,) bool: pairs whose rows of pack / pack_inv are computed
 
 
 _PATH_ARRAYS: "weakref.WeakKeyDictionary[Any, _PathArrays]" = weakref.WeakKeyDictionary()
@@ -602,22 +610,36 @@ def _path_arrays(paths) -> _PathArrays:
         return _PATH_ARRAYS[paths]
     except (KeyError, TypeError):
         pass
-    tr = np.asarray(paths.transform, np.float32)
-    P = len(tr)
-    pack = np.empty((P, 3), np.complex64)
-    pack[:, 0] = np.exp(1j * tr[:, 2])
-    pack[:, 1] = tr[:, 1] + 1j * tr[:, 0]
-    pack[:, 2] = np.asarray(paths.steps, np.float32) / np.float32(paths.fps)
-    inv = np.empty_like(pack)
-    inv[:, 0] = np.conj(pack[:, 0])
-    inv[:, 1] = -inv[:, 0] * pack[:, 1]
-    inv[:, 2] = -pack[:, 2]
-    pa = _PathArrays(np.asarray(paths.pair_ptr, np.int64), np.asarray(paths.counts, np.int64), pack, inv)
+    P = len(paths.transform)
+    counts = np.asarray(paths.counts, np.int64)
+    pa = _PathArrays(np.asarray(paths.pair_ptr, np.int64), counts, np.zeros((P, 3), np.complex64),
+                     np.zeros((P, 3), np.complex64), np.zeros(counts.size, bool))
     try:
         _PATH_ARRAYS[paths] = pa
     except TypeError:  # not weak-referenceable: no caching
         pass
     return pa
+
+
+def _fill_paths(pa: _PathArrays, paths, pairs: np.ndarray) -> None:
+    """Compute ``pa.pack`` and ``pa.pack_inv`` for the paths of clip pairs ``pairs`` (flat ``a * C + b``)."""
+    need = np.unique(pairs)
+    need = need[~pa.filled[need]]
+    if not len(need):
+        return
+    lo, n = pa.pair_ptr[need], pa.pair_ptr[need + 1] - pa.pair_ptr[need]
+    idx = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(int(n.sum()))  # concatenated ranges lo..lo+n
+    tr = np.asarray(paths.transform[idx], np.float32)
+    block = np.empty((len(idx), 3), np.complex64)
+    block[:, 0] = np.exp(1j * tr[:, 2])
+    block[:, 1] = tr[:, 1] + 1j * tr[:, 0]
+    block[:, 2] = np.asarray(paths.steps[idx], np.float32) / np.float32(paths.fps)
+    pa.pack[idx] = block
+    block[:, 0] = np.conj(block[:, 0])
+    block[:, 1] *= -block[:, 0]
+    block[:, 2] *= -1
+    pa.pack_inv[idx] = block
+    pa.filled[need] = True
 
 
 # =========================================================================== pruning
