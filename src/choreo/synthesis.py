@@ -344,6 +344,10 @@ class Cascade:
     def _cycle_cache(self) -> dict[int, tuple]:
         return {}
 
+    @cached_property
+    def _edge_rows_cache(self) -> dict[tuple, Any]:
+        return {}
+
     def csr(self, x: int, y: int, masks: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Rows of ``constraint(x, y)`` restricted to ``masks[y]`` as CSR ``(indptr (K_x+1,), indices)``;
         cached while ``masks[y]`` is this cascade's own mask."""
@@ -893,34 +897,137 @@ def _cycle_tables(cascade: Cascade, ci: int) -> tuple[tuple, list[tuple]]:
     return out
 
 
-def _entry_paths(cascade: Cascade, x: int, y: int, e: int, forward: bool, masks: Sequence[np.ndarray]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """CSR of ``constraint(x, y)`` within ``masks[y]`` and, for each of its entries ``(k_x, k_y)``,
-    the first path and the number of paths of edge ``e`` between the two candidates' clips:
-    ``(row start (K_x,), row length (K_x,), indices, lo, count)``; cached while ``masks[y]`` is
-    the cascade's own."""
-    static = masks[y] is cascade.masks[y]
-    key = (x, y, e)
-    if static and key in cascade._entry_cache:
-        return cascade._entry_cache[key]
-    indptr, indices = cascade.csr(x, y, masks)
-    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
-    ka, kb = (rows, indices) if forward else (indices, rows)
-    tab = cascade.edge_paths(e)
-    if tab is not None:
-        lo_t, cnt_t, Kb = tab
-        flat = ka * Kb + kb
-        lo, cnt = lo_t[flat], cnt_t[flat]
-    else:
-        ci_ = cascade.f_clip[cascade.edge_from_base[e] + ka]
-        cj_ = cascade.f_clip[cascade.edge_to_base[e] + kb]
-        pidx = ci_ * cascade.n_clips + cj_
-        lo = cascade.pair_ptr[pidx]
-        cnt = cascade.pair_ptr[pidx + 1] - lo
-    out = (indptr[:-1].copy(), np.diff(indptr), indices, lo.astype(np.int64), cnt.astype(np.int64))
-    if static:
-        cascade._entry_cache[key] = out
+#: Record layouts of the sampler's gather tables.  Each is 16 or 32 bytes: numpy's ``take`` has
+#: tight copy loops for those item sizes (a 24-byte row goes through a generic copy per item and,
+#: on tables far larger than the caches, overlaps several times fewer memory reads).
+_XFORM = np.dtype({"names": ["r", "p", "t"], "formats": [np.complex64, np.complex64, np.float32],
+                   "offsets": [0, 8, 16], "itemsize": 32})  # a transform and a time (complex64, float32)
+_ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entry, number of entries
+#: A CSR entry ``(k_x, k_y)``: the candidate ``k`` (= ``k_y``), the global first path ``lo`` and the
+#: number ``cnt`` of the edge's paths between the two candidates' clips, and ``clo``, the first of
+#: them in the edge's :class:`_EdgeRows`.  Counts are floats: ``u * cnt`` is then one multiply, as
+#: exact as multiplying by the integer (which numpy converts to float64 first).
+_ENTRY = np.dtype([("k", np.int64), ("lo", np.int64), ("cnt", np.float64), ("clo", np.int64)])
+_PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
+
+
+class _EdgeRows(NamedTuple):
+    """The connecting paths one walk direction of edge ``e`` can use, gathered once.
+
+    Between the distinct clips ``ua`` of the alive candidates (the cascade's own masks) of the
+    edge's earlier node and those ``ub`` of its later node; ``pairs`` ``(len(ua) * len(ub),)``
+    :data:`_PAIR` has, for clip pair ``ia * len(ub) + ib``, its first path in the transition table
+    (``lo``), its number of paths (``cnt``) and its first row in ``rows`` (``clo``); ``rows``
+    :data:`_XFORM` holds those paths' transforms and durations, pair after pair (the rows of
+    :attr:`Cascade.pack_path`, or of :attr:`Cascade.pack_path_inv` when walked backwards), plus a
+    zero row at the end.  ``ia``/``ib`` ``(K,)``: each candidate's clip as an index into
+    ``ua``/``ub`` (-1 for candidates pruned away)."""
+
+    rows: np.ndarray
+    pairs: np.ndarray
+    ia: np.ndarray
+    ib: np.ndarray
+    nb: int
+
+
+def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
+    """:class:`_EdgeRows` of edge ``e`` (cached on the cascade)."""
+    key = (e, forward)
+    cache = cascade._edge_rows_cache
+    if key in cache:
+        return cache[key]
+    g = cascade.graph
+    ends = []
+    for n, q in ((int(g.edge_from[e]), cascade.edge_qa[e]), (int(g.edge_to[e]), cascade.edge_qb[e])):
+        clips, alive = cascade.nodes[n].clips[:, q], cascade.masks[n]
+        u = np.unique(clips[alive])
+        i = np.full(len(clips), -1, np.int64)
+        i[alive] = np.searchsorted(u, clips[alive])
+        ends.append((u, i))
+    (ua, ia), (ub, ib) = ends
+    pidx = (ua[:, None] * cascade.n_clips + ub[None, :]).reshape(-1)
+    pairs = np.zeros(len(pidx), _PAIR)
+    lo = cascade.pair_ptr[pidx]
+    cnt = cascade.pair_ptr[pidx + 1] - lo
+    pairs["lo"], pairs["cnt"] = lo, cnt
+    pairs["clo"] = np.cumsum(cnt) - cnt
+    src = cascade.pack_path if forward else cascade.pack_path_inv
+    total = int(cnt.sum())
+    glob = np.repeat(lo - pairs["clo"], cnt) + np.arange(total)
+    rows = np.zeros(total + 1, _XFORM)
+    rows["r"][:total] = src[glob, 0]
+    rows["p"][:total] = src[glob, 1]
+    rows["t"][:total] = src[glob, 2].real
+    out = _EdgeRows(rows, pairs, ia, ib, len(ub))
+    cache[key] = out
     return out
+
+
+def _entry_table(cascade: Cascade, x: int, y: int, e: int, forward: bool) -> tuple[np.ndarray, np.ndarray]:
+    """CSR of ``constraint(x, y)`` between the alive candidates (the cascade's own masks) of
+    ``x`` and ``y``: ``rows`` ``(K_x,)`` :data:`_ROW` and ``entries`` :data:`_ENTRY` with edge
+    ``e``'s paths (``e`` joins ``x`` and ``y``; ``forward``: ``x`` is its earlier node).  Within a
+    row the entries are in increasing ``k_y``, as :func:`_csr` lists them.  Cached."""
+    key = (x, y, e)
+    cache = cascade._entry_cache
+    if key in cache:
+        return cache[key]
+    M = cascade.constraint(x, y) & cascade.masks[x][:, None] & cascade.masks[y][None, :]
+    indptr, indices = _csr(M)
+    rows = np.zeros(len(indptr) - 1, _ROW)
+    rows["lo"], rows["cnt"] = indptr[:-1], np.diff(indptr)
+    kx = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    ka, kb = (kx, indices) if forward else (indices, kx)
+    er = _edge_rows(cascade, e, forward)
+    pair = er.pairs[er.ia[ka] * er.nb + er.ib[kb]]
+    entries = np.zeros(len(indices), _ENTRY)
+    entries["k"] = indices
+    for f in ("lo", "cnt", "clo"):
+        entries[f] = pair[f]
+    cache[key] = (rows, entries)
+    return rows, entries
+
+
+def _entries_within(cascade: Cascade, x: int, y: int, e: int, forward: bool, masks: Sequence[np.ndarray],
+                    kx) -> tuple[np.ndarray | None, np.ndarray]:
+    """The entries of :func:`_entry_table` whose ``k_y`` is alive in ``masks[y]``: for a decided
+    ``x`` (``kx`` an int) only its row, ``(None, entries of row kx)``; else ``(rows, entries)``.
+    The same lists, in the same order, as the CSR of ``constraint(x, y) & masks[y]``, for every
+    ``x`` alive in ``masks[x]``; ``masks`` must lie within the cascade's own masks (selection
+    only ever narrows them)."""
+    rows, entries = _entry_table(cascade, x, y, e, forward)
+    my = masks[y]
+    static = my is cascade.masks[y]
+    if not static and (my & ~cascade.masks[y]).any():
+        raise ValueError(f"selection masks of node {y} are not within the cascade's masks")
+    if np.ndim(kx) == 0:
+        lo = int(rows["lo"][kx])
+        seg = entries[lo:lo + int(rows["cnt"][kx])]
+        return None, seg if static else seg[my[seg["k"]]]
+    if static:
+        return rows, entries
+    keep = my[entries["k"]]
+    c = np.concatenate([[0], np.cumsum(keep)])
+    lo = rows["lo"].astype(np.int64)
+    out = np.zeros(len(rows), _ROW)
+    out["lo"] = c[lo]
+    out["cnt"] = c[lo + rows["cnt"].astype(np.int64)] - out["lo"]
+    return out, entries[keep]
+
+
+def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
+    """The per-node tables of :func:`_cycle_tables` (``node_i``, ``i = 1 .. L``) of cycle ``ci``
+    as :data:`_XFORM` records (cached)."""
+    key = ("nodes", ci)
+    cache = cascade._edge_rows_cache
+    if key not in cache:
+        out = []
+        for t in _cycle_tables(cascade, ci)[1]:
+            rec = np.zeros(len(t[0]), _XFORM)
+            rec["r"], rec["p"], rec["t"] = t
+            out.append(rec)
+        cache[key] = out
+    return cache[key]
 
 
 def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarray, masks: list[np.ndarray],
@@ -930,14 +1037,17 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     in place).  Returns ``(closure (4,), valid samples)``; raises _Failed when none is valid.
 
     A free node is drawn among the candidates the constraint with the previous node allows (a
-    CSR entry), and its edge's path among that entry's paths, so only a step onto an already
-    decided node can be invalid.  The walk is composed in single precision from packed
-    ``[rotation, offset, time]`` rows (:func:`_cycle_tables`: two gathers per step); the
-    winner's closure is recomputed in double precision."""
+    CSR entry, :func:`_entries_within`), and its edge's path among that entry's paths, so only a
+    step onto an already decided node can be invalid.  Random numbers: one ``rng.random((R, N))``
+    (a row per drawn node and per free edge, used in walk order), then, for a free start node,
+    ``rng.integers``.  The walk is composed in single precision from :data:`_XFORM` records: per
+    step a path row (:func:`_edge_rows`) and a node row (:func:`_node_rows`); only the winner's
+    global path indices are formed, and its closure is recomputed in double precision."""
     cyc = cascade.order.cycles[ci]
     steps = cyc.walk.steps
     free_edges = set(cyc.free_edges)
-    first, node_rows = _cycle_tables(cascade, ci)
+    first = _cycle_tables(cascade, ci)[0]
+    node_rows = _node_rows(cascade, ci)
     k: dict[int, Any] = {}
     valid: np.ndarray | None = None
     start = cyc.walk.start
@@ -948,44 +1058,58 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     else:
         alive = np.flatnonzero(masks[start])
         k[start] = alive[rng.integers(0, len(alive), size=N)]
-    chosen_p: dict[int, Any] = {}
+    # free edge -> (first global path: per sample or one, path offset per sample)
+    chosen_p: dict[int, tuple[Any, np.ndarray]] = {}
     take = np.take
     ks = k[start]
     Rr = np.broadcast_to(take(first[0], ks), (N,)).astype(np.complex64)
     Rp = np.broadcast_to(take(first[1], ks), (N,)).astype(np.complex64)
     Rt = np.broadcast_to(take(first[2], ks), (N,)).astype(np.float32)
+    tmp = np.empty(N, np.complex64)
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
         free_e = e in free_edges
+        G = None
         if y not in k and choice[y] < 0:
-            row_lo, row_cnt, indices, lo_e, cnt_e = _entry_paths(cascade, x, y, e, st.forward, masks)
-            if len(indices) == 0:
+            rows, entries = _entries_within(cascade, x, y, e, st.forward, masks, k[x])
+            if len(entries) == 0:
                 raise _Failed(ci)
             # rows of alive candidates are never empty (arc consistency), so every draw is valid
-            entry = take(row_lo, k[x]) + (next(u) * take(row_cnt, k[x])).astype(np.int64)
-            k[y] = take(indices, entry, mode="clip")
+            if rows is None:
+                ent = take(entries, (next(u) * len(entries)).astype(np.int64), mode="clip")
+            else:
+                r = take(rows, k[x], mode="clip")
+                ent = take(entries, r["lo"] + (next(u) * r["cnt"]).astype(np.int64), mode="clip")
+            k[y] = np.ascontiguousarray(ent["k"])
             if free_e:
-                pc = take(cnt_e, entry, mode="clip")
-                chosen_p[e] = take(lo_e, entry, mode="clip") + (next(u) * pc).astype(np.int64)
+                j = (next(u) * ent["cnt"]).astype(np.int64)
+                chosen_p[e] = (ent["lo"], j)
+                G = take(_edge_rows(cascade, e, st.forward).rows, ent["clo"] + j, mode="clip")
         else:
             if y not in k:
                 k[y] = int(choice[y])
             if free_e:
+                er = _edge_rows(cascade, e, st.forward)
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
-                p, ok = _path_of(cascade, e, ka, kb, next(u))
+                pr = take(er.pairs, take(er.ia, ka) * er.nb + take(er.ib, kb), mode="clip")
+                # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
+                j = (next(u) * pr["cnt"]).astype(np.int64)
+                ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
-                chosen_p[e] = p
-        if not free_e:
-            chosen_p[e] = int(path[e])
-        P = take(cascade.pack_path if st.forward else cascade.pack_path_inv, chosen_p[e], axis=0, mode="clip")
-        Rp += Rr * P[..., 1]
-        Rr *= P[..., 0]
-        Rt += P[..., 2].real
-        nr, npp, nt = node_rows[i]
-        ky = k[y]
-        Rp += Rr * take(npp, ky)
-        Rr *= take(nr, ky)
-        Rt += take(nt, ky)
+                chosen_p[e] = (pr["lo"], j)
+                G = take(er.rows, pr["clo"] + j, mode="clip")
+        if G is None:  # a decided edge: its one path
+            P = (cascade.pack_path if st.forward else cascade.pack_path_inv)[int(path[e])]
+            Gr, Gp, Gt = P[0], P[1], P[2].real
+        else:
+            Gr, Gp, Gt = G["r"], G["p"], G["t"]
+        Rp += np.multiply(Rr, Gp, out=tmp)
+        Rr *= Gr
+        Rt += Gt
+        nd = take(node_rows[i], k[y])
+        Rp += np.multiply(Rr, nd["p"], out=tmp)
+        Rr *= nd["r"]
+        Rt += nd["t"]
     xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
@@ -998,21 +1122,48 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     for n, v in k.items():
         choice[n] = int(v if np.ndim(v) == 0 else v[best])
     for e in cyc.free_edges:
-        v = chosen_p[e]
-        path[e] = int(v if np.ndim(v) == 0 else v[best])
+        lo, j = chosen_p[e]
+        path[e] = int(lo if np.ndim(lo) == 0 else lo[best]) + int(j[best])
     return _walk_closure(cascade, cyc.walk, choice, path, config), n_valid
 
 
 def _walk_closure(cascade: Cascade, walk, choice: np.ndarray, path: np.ndarray,
                   config: SynthesisConfig) -> np.ndarray:
-    """``(xi, |v|, |theta|, |delta|)`` of one closed walk for these choices (double precision)."""
+    """``(xi, |v|, |theta|, |delta|)`` of one closed walk for these choices (double precision).
+
+    The walk composes :func:`_step_transform` step by step; here its products and sums run on
+    Python complex numbers and floats (the same IEEE operations, in the same order, as on numpy
+    scalars, without their per-operation cost), the paths' rotations ``exp(i dtheta)`` are taken
+    with numpy for all steps at once, and the score with numpy as before."""
+    steps = walk.steps
+    p = np.array([path[st.edge] for st in steps], np.int64)
+    g = np.asarray(cascade.path_transform[p], np.float64)
+    path_r = np.exp(1j * g[:, 2]).tolist()
+    path_p = (g[:, 1] + 1j * g[:, 0]).tolist()
+    path_d = (np.asarray(cascade.path_steps[p], np.float64) / cascade.fps).tolist()
+    fE, fSinv, fS, fEinv, fe, fs = (cascade.f_E, cascade.f_Sinv, cascade.f_S, cascade.f_Einv, cascade.f_e,
+                                    cascade.f_s)
     Rr, Rp, dt = 1.0 + 0j, 0j, 0.0
-    for st in walk.steps:
-        r, p, d = _step_transform(cascade, st.edge, st.forward, int(choice[st.node_from]),
-                                  int(choice[st.node_to]), int(path[st.edge]))
-        Rp = Rp + Rr * p
-        Rr = Rr * r
-        dt = dt + d
+    for st, tr, tp, d in zip(steps, path_r, path_p, path_d):
+        fb, tb = int(cascade.edge_from_base[st.edge]), int(cascade.edge_to_base[st.edge])
+        kx, ky = int(choice[st.node_from]), int(choice[st.node_to])
+        if st.forward:  # E o P o S^-1, e + d - s
+            a, b = fb + kx, tb + ky
+            A0, A1, B0, B1 = complex(fE.r[a]), complex(fE.p[a]), tr, tp
+            C0, C1 = complex(fSinv.r[b]), complex(fSinv.p[b])
+            s = float(fe[a]) + d - float(fs[b])
+        else:  # S o P^-1 o E^-1, -(e + d - s)
+            a, b = tb + kx, fb + ky
+            rc = tr.conjugate()
+            A0, A1, B0, B1 = complex(fS.r[a]), complex(fS.p[a]), rc, -rc * tp
+            C0, C1 = complex(fEinv.r[b]), complex(fEinv.p[b])
+            s = -(float(fe[b]) + d - float(fs[a]))
+        r = A0 * B0
+        pp = A1 + A0 * (B1 + B0 * C1)
+        Rp = Rp + Rr * pp
+        Rr = Rr * (r * C0)
+        dt = dt + s
+    Rr, Rp, dt = np.complex128(Rr), np.complex128(Rp), np.float64(dt)
     return np.array([float(_score(config, Rr, Rp, dt)), abs(Rp), abs(np.angle(Rr)), abs(dt)])
 
 
