@@ -345,7 +345,7 @@ class Cascade:
         return {}
 
     @cached_property
-    def _edge_rows_cache(self) -> dict[tuple, Any]:
+    def _sampler_cache(self) -> dict[tuple, Any]:
         return {}
 
     def csr(self, x: int, y: int, masks: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -897,17 +897,21 @@ def _cycle_tables(cascade: Cascade, ci: int) -> tuple[tuple, list[tuple]]:
     return out
 
 
-#: Record layouts of the sampler's gather tables.  Each is 16 or 32 bytes: numpy's ``take`` has
-#: tight copy loops for those item sizes (a 24-byte row goes through a generic copy per item and,
-#: on tables far larger than the caches, overlaps several times fewer memory reads).
+#: Record layouts of the sampler's gather tables, 16 or 32 bytes each: numpy's ``take`` has tight
+#: copy loops for those item sizes (a 24-byte row goes through a generic copy per item and, on
+#: tables larger than the caches, overlaps several times fewer memory reads).
 _XFORM = np.dtype({"names": ["r", "p", "t"], "formats": [np.complex64, np.complex64, np.float32],
                    "offsets": [0, 8, 16], "itemsize": 32})  # a transform and a time (complex64, float32)
 _ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entry, number of entries
-#: A CSR entry ``(k_x, k_y)``: the candidate ``k`` (= ``k_y``), the global first path ``lo`` and the
-#: number ``cnt`` of the edge's paths between the two candidates' clips, and ``clo``, the first of
-#: them in the edge's :class:`_EdgeRows`.  Counts are floats: ``u * cnt`` is then one multiply, as
-#: exact as multiplying by the integer (which numpy converts to float64 first).
-_ENTRY = np.dtype([("k", np.int64), ("lo", np.int64), ("cnt", np.float64), ("clo", np.int64)])
+#: A CSR entry ``(k_x, k_y)`` of one walk step: the candidate ``k`` (= ``k_y``), the number ``cnt``
+#: of the step's edge's paths between the two candidates' clips and the first of them, ``clo``, in
+#: the edge's :class:`_EdgeRows`, and the node row ``(r, p, t)`` of ``k`` (:func:`_node_rows`).
+#: Counts are floats: ``u * cnt`` is then one multiply, as exact as by the integer (which numpy
+#: converts to float64 first).
+_ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("t", np.float32),
+                   ("r", np.complex64), ("p", np.complex64)])
+#: A clip pair of an edge: first path in the transition table, number of paths, first row in the
+#: edge's :class:`_EdgeRows`.
 _PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
 
 
@@ -916,12 +920,10 @@ class _EdgeRows(NamedTuple):
 
     Between the distinct clips ``ua`` of the alive candidates (the cascade's own masks) of the
     edge's earlier node and those ``ub`` of its later node; ``pairs`` ``(len(ua) * len(ub),)``
-    :data:`_PAIR` has, for clip pair ``ia * len(ub) + ib``, its first path in the transition table
-    (``lo``), its number of paths (``cnt``) and its first row in ``rows`` (``clo``); ``rows``
-    :data:`_XFORM` holds those paths' transforms and durations, pair after pair (the rows of
-    :attr:`Cascade.pack_path`, or of :attr:`Cascade.pack_path_inv` when walked backwards), plus a
-    zero row at the end.  ``ia``/``ib`` ``(K,)``: each candidate's clip as an index into
-    ``ua``/``ub`` (-1 for candidates pruned away)."""
+    :data:`_PAIR`, clip pair ``ia * len(ub) + ib``; ``rows`` :data:`_XFORM` holds the pairs' paths
+    (the rows of :attr:`Cascade.pack_path`, or of :attr:`Cascade.pack_path_inv` when walked
+    backwards), pair after pair, plus a zero row at the end.  ``ia``/``ib`` ``(K,)``: each
+    candidate's clip as an index into ``ua``/``ub`` (-1 for candidates pruned away)."""
 
     rows: np.ndarray
     pairs: np.ndarray
@@ -932,8 +934,8 @@ class _EdgeRows(NamedTuple):
 
 def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     """:class:`_EdgeRows` of edge ``e`` (cached on the cascade)."""
-    key = (e, forward)
-    cache = cascade._edge_rows_cache
+    key = ("edge", e, forward)
+    cache = cascade._sampler_cache
     if key in cache:
         return cache[key]
     g = cascade.graph
@@ -963,63 +965,11 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     return out
 
 
-def _entry_table(cascade: Cascade, x: int, y: int, e: int, forward: bool) -> tuple[np.ndarray, np.ndarray]:
-    """CSR of ``constraint(x, y)`` between the alive candidates (the cascade's own masks) of
-    ``x`` and ``y``: ``rows`` ``(K_x,)`` :data:`_ROW` and ``entries`` :data:`_ENTRY` with edge
-    ``e``'s paths (``e`` joins ``x`` and ``y``; ``forward``: ``x`` is its earlier node).  Within a
-    row the entries are in increasing ``k_y``, as :func:`_csr` lists them.  Cached."""
-    key = (x, y, e)
-    cache = cascade._entry_cache
-    if key in cache:
-        return cache[key]
-    M = cascade.constraint(x, y) & cascade.masks[x][:, None] & cascade.masks[y][None, :]
-    indptr, indices = _csr(M)
-    rows = np.zeros(len(indptr) - 1, _ROW)
-    rows["lo"], rows["cnt"] = indptr[:-1], np.diff(indptr)
-    kx = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
-    ka, kb = (kx, indices) if forward else (indices, kx)
-    er = _edge_rows(cascade, e, forward)
-    pair = er.pairs[er.ia[ka] * er.nb + er.ib[kb]]
-    entries = np.zeros(len(indices), _ENTRY)
-    entries["k"] = indices
-    for f in ("lo", "cnt", "clo"):
-        entries[f] = pair[f]
-    cache[key] = (rows, entries)
-    return rows, entries
-
-
-def _entries_within(cascade: Cascade, x: int, y: int, e: int, forward: bool, masks: Sequence[np.ndarray],
-                    kx) -> tuple[np.ndarray | None, np.ndarray]:
-    """The entries of :func:`_entry_table` whose ``k_y`` is alive in ``masks[y]``: for a decided
-    ``x`` (``kx`` an int) only its row, ``(None, entries of row kx)``; else ``(rows, entries)``.
-    The same lists, in the same order, as the CSR of ``constraint(x, y) & masks[y]``, for every
-    ``x`` alive in ``masks[x]``; ``masks`` must lie within the cascade's own masks (selection
-    only ever narrows them)."""
-    rows, entries = _entry_table(cascade, x, y, e, forward)
-    my = masks[y]
-    static = my is cascade.masks[y]
-    if not static and (my & ~cascade.masks[y]).any():
-        raise ValueError(f"selection masks of node {y} are not within the cascade's masks")
-    if np.ndim(kx) == 0:
-        lo = int(rows["lo"][kx])
-        seg = entries[lo:lo + int(rows["cnt"][kx])]
-        return None, seg if static else seg[my[seg["k"]]]
-    if static:
-        return rows, entries
-    keep = my[entries["k"]]
-    c = np.concatenate([[0], np.cumsum(keep)])
-    lo = rows["lo"].astype(np.int64)
-    out = np.zeros(len(rows), _ROW)
-    out["lo"] = c[lo]
-    out["cnt"] = c[lo + rows["cnt"].astype(np.int64)] - out["lo"]
-    return out, entries[keep]
-
-
 def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
     """The per-node tables of :func:`_cycle_tables` (``node_i``, ``i = 1 .. L``) of cycle ``ci``
     as :data:`_XFORM` records (cached)."""
     key = ("nodes", ci)
-    cache = cascade._edge_rows_cache
+    cache = cascade._sampler_cache
     if key not in cache:
         out = []
         for t in _cycle_tables(cascade, ci)[1]:
@@ -1030,6 +980,66 @@ def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
     return cache[key]
 
 
+def _step_table(cascade: Cascade, ci: int, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step ``i`` (``x -> y`` on edge ``e``) of cycle ``ci``'s walk: the CSR of
+    ``constraint(x, y)`` between the alive candidates (the cascade's own masks) of ``x`` and
+    ``y`` as ``rows`` ``(K_x,)`` :data:`_ROW` and ``entries`` :data:`_ENTRY`, with ``lo``, each
+    entry's first path in the transition table.  Within a row the entries are in increasing
+    ``k_y``, as :func:`_csr` lists them.  Cached."""
+    key = ("step", ci, i)
+    cache = cascade._sampler_cache
+    if key in cache:
+        return cache[key]
+    st = cascade.order.cycles[ci].walk.steps[i]
+    x, y = st.node_from, st.node_to
+    M = cascade.constraint(x, y) & cascade.masks[x][:, None] & cascade.masks[y][None, :]
+    indptr, indices = _csr(M)
+    rows = np.zeros(len(indptr) - 1, _ROW)
+    rows["lo"], rows["cnt"] = indptr[:-1], np.diff(indptr)
+    kx = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    ka, kb = (kx, indices) if st.forward else (indices, kx)
+    er = _edge_rows(cascade, st.edge, st.forward)
+    pair = er.pairs[er.ia[ka] * er.nb + er.ib[kb]]
+    node = _node_rows(cascade, ci)[i][indices]
+    entries = np.zeros(len(indices), _ENTRY)
+    entries["k"], entries["cnt"], entries["clo"] = indices, pair["cnt"], pair["clo"]
+    entries["r"], entries["p"], entries["t"] = node["r"], node["p"], node["t"]
+    out = (rows, entries, pair["lo"].copy())
+    cache[key] = out
+    return out
+
+
+def _step_within(cascade: Cascade, ci: int, i: int, masks: Sequence[np.ndarray], kx
+                 ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
+    """The entries of :func:`_step_table` whose ``k_y`` is alive in ``masks[y]``: for a decided
+    ``x`` (``kx`` an int) only its row, ``(None, entries, lo)``; else ``(rows, entries, lo)``.
+    The same lists, in the same order, as the CSR of ``constraint(x, y) & masks[y]``, for every
+    ``x`` alive in ``masks[x]``; ``masks`` must lie within the cascade's own masks (selection
+    only ever narrows them)."""
+    rows, entries, lo = _step_table(cascade, ci, i)
+    y = cascade.order.cycles[ci].walk.steps[i].node_to
+    my = masks[y]
+    static = my is cascade.masks[y]
+    if not static and (my & ~cascade.masks[y]).any():
+        raise ValueError(f"selection masks of node {y} are not within the cascade's masks")
+    if np.ndim(kx) == 0:
+        a = int(rows["lo"][kx])
+        b = a + int(rows["cnt"][kx])
+        if static:
+            return None, entries[a:b], lo[a:b]
+        keep = my[entries["k"][a:b]]
+        return None, entries[a:b][keep], lo[a:b][keep]
+    if static:
+        return rows, entries, lo
+    keep = my[entries["k"]]
+    c = np.concatenate([[0], np.cumsum(keep)])
+    first = rows["lo"].astype(np.int64)
+    out = np.zeros(len(rows), _ROW)
+    out["lo"] = c[first]
+    out["cnt"] = c[first + rows["cnt"].astype(np.int64)] - out["lo"]
+    return out, entries[keep], lo[keep]
+
+
 def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarray, masks: list[np.ndarray],
                   rng: np.random.Generator, N: int, config: SynthesisConfig,
                   timing: dict[str, float]) -> tuple[np.ndarray, int]:
@@ -1037,12 +1047,14 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     in place).  Returns ``(closure (4,), valid samples)``; raises _Failed when none is valid.
 
     A free node is drawn among the candidates the constraint with the previous node allows (a
-    CSR entry, :func:`_entries_within`), and its edge's path among that entry's paths, so only a
+    CSR entry, :func:`_step_within`), and its edge's path among that entry's paths, so only a
     step onto an already decided node can be invalid.  Random numbers: one ``rng.random((R, N))``
     (a row per drawn node and per free edge, used in walk order), then, for a free start node,
-    ``rng.integers``.  The walk is composed in single precision from :data:`_XFORM` records: per
-    step a path row (:func:`_edge_rows`) and a node row (:func:`_node_rows`); only the winner's
-    global path indices are formed, and its closure is recomputed in double precision."""
+    ``rng.integers``.  The walk ``leave_0 o P_1 o node_1 o ... o P_L o node_L``
+    (:func:`_cycle_tables`) is composed in single precision; a step gathers its path row from the
+    edge's :class:`_EdgeRows` and its node row with the drawn entry (or from :func:`_node_rows`).
+    Only the winner's global path indices are formed; its closure is recomputed in double
+    precision (:func:`_walk_closure`)."""
     cyc = cascade.order.cycles[ci]
     steps = cyc.walk.steps
     free_edges = set(cyc.free_edges)
@@ -1058,8 +1070,9 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     else:
         alive = np.flatnonzero(masks[start])
         k[start] = alive[rng.integers(0, len(alive), size=N)]
-    # free edge -> (first global path: per sample or one, path offset per sample)
-    chosen_p: dict[int, tuple[Any, np.ndarray]] = {}
+    # free edge -> (first global path: per sample, one, or per entry with the entry per sample;
+    # the entry per sample or None; path offset per sample)
+    chosen_p: dict[int, tuple[Any, np.ndarray | None, np.ndarray]] = {}
     take = np.take
     ks = k[start]
     Rr = np.broadcast_to(take(first[0], ks), (N,)).astype(np.complex64)
@@ -1071,23 +1084,25 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
         free_e = e in free_edges
         G = None
         if y not in k and choice[y] < 0:
-            rows, entries = _entries_within(cascade, x, y, e, st.forward, masks, k[x])
+            rows, entries, lo = _step_within(cascade, ci, i, masks, k[x])
             if len(entries) == 0:
                 raise _Failed(ci)
             # rows of alive candidates are never empty (arc consistency), so every draw is valid
             if rows is None:
-                ent = take(entries, (next(u) * len(entries)).astype(np.int64), mode="clip")
+                idx = (next(u) * len(entries)).astype(np.int64)
             else:
                 r = take(rows, k[x], mode="clip")
-                ent = take(entries, r["lo"] + (next(u) * r["cnt"]).astype(np.int64), mode="clip")
-            k[y] = np.ascontiguousarray(ent["k"])
+                idx = r["lo"] + (next(u) * r["cnt"]).astype(np.int64)
+            nd = take(entries, idx, mode="clip")
+            k[y] = nd["k"]
             if free_e:
-                j = (next(u) * ent["cnt"]).astype(np.int64)
-                chosen_p[e] = (ent["lo"], j)
-                G = take(_edge_rows(cascade, e, st.forward).rows, ent["clo"] + j, mode="clip")
+                j = (next(u) * nd["cnt"]).astype(np.int64)
+                chosen_p[e] = (lo, idx, j)
+                G = take(_edge_rows(cascade, e, st.forward).rows, nd["clo"] + j, mode="clip")
         else:
             if y not in k:
                 k[y] = int(choice[y])
+            nd = take(node_rows[i], k[y])
             if free_e:
                 er = _edge_rows(cascade, e, st.forward)
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
@@ -1096,7 +1111,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 j = (next(u) * pr["cnt"]).astype(np.int64)
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
-                chosen_p[e] = (pr["lo"], j)
+                chosen_p[e] = (pr["lo"], None, j)
                 G = take(er.rows, pr["clo"] + j, mode="clip")
         if G is None:  # a decided edge: its one path
             P = (cascade.pack_path if st.forward else cascade.pack_path_inv)[int(path[e])]
@@ -1106,7 +1121,6 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
         Rp += np.multiply(Rr, Gp, out=tmp)
         Rr *= Gr
         Rt += Gt
-        nd = take(node_rows[i], k[y])
         Rp += np.multiply(Rr, nd["p"], out=tmp)
         Rr *= nd["r"]
         Rt += nd["t"]
@@ -1122,7 +1136,8 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     for n, v in k.items():
         choice[n] = int(v if np.ndim(v) == 0 else v[best])
     for e in cyc.free_edges:
-        lo, j = chosen_p[e]
+        lo, idx, j = chosen_p[e]
+        lo = lo if idx is None else lo[idx[best]]
         path[e] = int(lo if np.ndim(lo) == 0 else lo[best]) + int(j[best])
     return _walk_closure(cascade, cyc.walk, choice, path, config), n_valid
 
