@@ -985,21 +985,27 @@ def resample_warped(
 
 
 def _segment_distance(p1, q1, p2, q2) -> np.ndarray:
-    """Distances between segments ``p1 q1`` and ``p2 q2`` (broadcast ``(..., 3)`` -> ``(...)``)."""
+    """Distances between segments ``p1 q1`` and ``p2 q2`` (broadcast ``(..., 3)`` -> ``(...)``).
+
+    The closest points are ``p1 + s (q1 - p1)`` and ``p2 + t (q2 - p2)`` with ``s, t`` in [0, 1]
+    (the clamped solution of the 2 x 2 normal equations; a degenerate segment is a point).  The
+    coordinates are taken as three separate arrays: the dot products are plain products and sums
+    (inputs such as ``A.T`` of an ``(3, n)`` array are read without copies)."""
+    p1, q1, p2, q2 = (np.moveaxis(np.asarray(v, dtype=float), -1, 0) for v in (p1, q1, p2, q2))
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a = np.einsum("...i,...i", d1, d1)
-    e = np.einsum("...i,...i", d2, d2)
-    f = np.einsum("...i,...i", d2, r)
-    c = np.einsum("...i,...i", d1, r)
-    b = np.einsum("...i,...i", d1, d2)
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    a, e, f, c, b = dot(d1, d1), dot(d2, d2), dot(d2, r), dot(d1, r), dot(d1, d2)
     a_s, e_s = np.maximum(a, 1e-12), np.maximum(e, 1e-12)
     den = a * e - b * b
     s = np.where(den > 1e-12 * a_s * e_s, np.clip((b * f - c * e) / np.maximum(den, 1e-300), 0.0, 1.0), 0.0)
     t = (b * s + f) / e_s
     s = np.where(t < 0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1, np.clip((b - c) / a_s, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
-    diff = (p1 + d1 * s[..., None]) - (p2 + d2 * t[..., None])
-    return np.sqrt(np.einsum("...i,...i", diff, diff))
+    diff = (p1 + d1 * s) - (p2 + d2 * t)
+    return np.sqrt(dot(diff, diff))
 
 
 def find_interpenetrations(
@@ -1009,16 +1015,30 @@ def find_interpenetrations(
 
     ``positions`` per track ``(F, J, 3)`` world joint positions on the canonical skeleton (m) or
     None (skipped); ``times`` per track ``(F,)`` its frame times (s, warped or not).  Each track is
-    resampled on the ``config.fps`` clock (:func:`resample_warped`); for every pair and common
-    clock frame the bodies are ``config.capsules``; bounding spheres prune far frames first.
-    Returns :class:`Penetration` ``(time, i, j, depth)`` sorted by time, then pair.
+    resampled on the ``config.fps`` clock (as :func:`resample_warped` does, :func:`_clock_plan`);
+    for every pair and common clock frame the bodies are ``config.capsules``, and a frame's depth
+    is the largest ``r_a + r_b - distance`` over capsule pairs.  Only capsule pairs that can
+    overlap by more than ``config.penetration_tolerance`` are measured (:func:`_capsule_boxes`):
+    boxes around whole bodies prune the frames of each pair (bounded from the track's own frames,
+    so before resampling), then, on the frames left (resampled once per track and frame), boxes
+    around single capsules prune capsules and capsule pairs (:func:`_capsule_pairs`).  A track
+    shorter than one clock step that holds no clock frame is skipped.  Returns
+    :class:`Penetration` ``(time, i, j, depth)`` sorted by time, then pair.
     """
     caps = config.capsules
     a_idx = np.array([CANONICAL.index(c[0]) for c in caps])
     b_idx = np.array([CANONICAL.index(c[1]) for c in caps])
     rad = np.array([c[2] for c in caps], dtype=float)
-    rmax = rad.max()
-    sampled = {}
+    tol = config.penetration_tolerance
+    C = len(caps)
+    # a body box is its capsule boxes' union: per joint, the largest growth of its capsules
+    # (-inf for joints on no capsule: they bound nothing)
+    grow = _capsule_growth(rad, tol)
+    joint_grow = np.full(len(CANONICAL), -np.inf)
+    np.maximum.at(joint_grow, a_idx, grow)
+    np.maximum.at(joint_grow, b_idx, grow)
+    joint_grow = joint_grow[:, None, None]
+    tracks = []  # (track index, clock frames, positions, plan idx, plan w, body lo (3, M), body hi)
     for n, (pos, t) in enumerate(zip(positions, times)):
         if pos is None:
             continue
@@ -1027,39 +1047,156 @@ def find_interpenetrations(
             raise ValueError(
                 f"find_interpenetrations: positions[{n}] must be ({len(t)}, {len(CANONICAL)}, 3), got {pos.shape}"
             )
-        clock, p = resample_warped(pos, t, config.fps)
-        frames = np.rint(clock * config.fps).astype(int)
-        centre = p.mean(axis=1)
-        radius = np.linalg.norm(p - centre[:, None], axis=-1).max(axis=1) + rmax
-        sampled[n] = (frames, p, centre, radius)
-    out: list[Penetration] = []
-    keys = sorted(sampled)
-    for x, i in enumerate(keys):
-        fi, pi, ci, ri = sampled[i]
-        for j in keys[x + 1:]:
-            fj, pj, cj, rj = sampled[j]
+        frames, idx, w = _clock_plan(t, config.fps)
+        if len(frames) == 0:
+            continue
+        # a resampled joint lies between the same joint at the two neighbouring frames: the body
+        # box of a clock frame is within the union of theirs
+        jxf = np.ascontiguousarray(pos.transpose(1, 2, 0))  # (J, 3, F): reduce over joints slab by slab
+        blo, bhi = (jxf - joint_grow).min(axis=0), (jxf + joint_grow).max(axis=0)  # (3, F)
+        nxt = np.minimum(idx + 1, len(pos) - 1)
+        tracks.append((n, frames, pos, idx, w, np.minimum(blo[:, idx], blo[:, nxt]),
+                       np.maximum(bhi[:, idx], bhi[:, nxt])))
+    # pair frames whose body boxes meet: (track slot 1, track slot 2, clock frame)
+    e1, e2, ef = [], [], []
+    for x, (_, fi, _, _, _, bloi, bhii) in enumerate(tracks):
+        for y in range(x + 1, len(tracks)):
+            _, fj, _, _, _, bloj, bhij = tracks[y]
             lo, hi = max(fi[0], fj[0]), min(fi[-1], fj[-1])
             if hi < lo:
                 continue
             si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
-            near = np.flatnonzero(np.linalg.norm(ci[si] - cj[sj], axis=-1) < ri[si] + rj[sj])
-            chunk = max(1, 100_000 // (len(caps) ** 2))
-            for s in range(0, len(near), chunk):
-                f = near[s:s + chunk]
-                qi, qj = pi[si][f], pj[sj][f]
-                a0, a1, b0, b1 = qi[:, a_idx], qi[:, b_idx], qj[:, a_idx], qj[:, b_idx]  # (n, C, 3)
-                # capsule pairs whose bounding spheres (mid-point, half length + radius) overlap
-                ha = 0.5 * np.sqrt(np.einsum("fci,fci->fc", a1 - a0, a1 - a0)) + rad
-                hb = 0.5 * np.sqrt(np.einsum("fci,fci->fc", b1 - b0, b1 - b0)) + rad
-                ma, mb = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
-                d2 = (np.einsum("fci,fci->fc", ma, ma)[:, :, None] + np.einsum("fci,fci->fc", mb, mb)[:, None, :]
-                      - 2.0 * ma @ mb.transpose(0, 2, 1))  # squared mid-point distances (n, C, C)
-                fr, ca, cb = np.nonzero(d2 < (ha[:, :, None] + hb[:, None, :]) ** 2)
-                dist = _segment_distance(a0[fr, ca], a1[fr, ca], b0[fr, cb], b1[fr, cb])
-                depth = np.full(len(f), -np.inf)
-                np.maximum.at(depth, fr, rad[ca] + rad[cb] - dist)
-                hit = depth > config.penetration_tolerance
-                out.extend(Penetration(float((lo + ff) / config.fps), i, j, float(dd))
-                           for ff, dd in zip(f[hit], depth[hit]))
+            near = np.flatnonzero(_boxes_meet(bloi[:, si], bhii[:, si], bloj[:, sj], bhij[:, sj]))
+            e1.append(np.full(len(near), x))
+            e2.append(np.full(len(near), y))
+            ef.append(near + lo)
+    if not ef or not sum(map(len, ef)):
+        return []
+    e1, e2, ef = np.concatenate(e1), np.concatenate(e2), np.concatenate(ef)
+    # the needed clock frames of every track, resampled once: rows of X (3, rows, J)
+    X, row_of = [], []
+    base = 0
+    for x, (_, frames, pos, idx, w, _, _) in enumerate(tracks):
+        need = np.unique(np.concatenate([ef[e1 == x], ef[e2 == x]])) - frames[0]
+        X.append(np.moveaxis(_resampled(pos, idx, w, need), 2, 0))
+        row_of.append((need, base))
+        base += len(need)
+    X = np.concatenate(X, axis=1)
+    r1 = np.empty(len(ef), np.int64)
+    r2 = np.empty(len(ef), np.int64)
+    for x, (need, b) in enumerate(row_of):
+        for r, e in ((r1, e1), (r2, e2)):
+            sel = e == x
+            r[sel] = b + np.searchsorted(need, ef[sel] - tracks[x][1][0])
+    A, B = np.take(X, a_idx, axis=2), np.take(X, b_idx, axis=2)  # (3, rows, C)
+    boxes = _capsule_boxes(A, B, rad, tol)
+    A, B = A.reshape(3, -1), B.reshape(3, -1)
+    out: list[Penetration] = []
+    chunk = max(1, 1_000_000 // C ** 2)  # pair frames at a time: bounds the capsule-pair arrays
+    for s in range(0, len(ef), chunk):
+        q = slice(s, s + chunk)
+        fr, k1, k2 = _capsule_pairs(boxes, r1[q], r2[q])
+        if len(fr) == 0:
+            continue
+        take = np.take
+        dist = _segment_distance(take(A, k1, axis=1).T, take(B, k1, axis=1).T,
+                                 take(A, k2, axis=1).T, take(B, k2, axis=1).T)
+        # pairs come pair frame by pair frame: each one's deepest overlap
+        starts = np.flatnonzero(np.r_[True, fr[1:] != fr[:-1]])
+        depth = np.maximum.reduceat(rad[k1 % C] + rad[k2 % C] - dist, starts)
+        hit = depth > tol
+        pf = fr[starts[hit]] + s
+        out.extend(Penetration(float(f / config.fps), tracks[i][0], tracks[j][0], float(d))
+                   for f, i, j, d in zip(ef[pf].tolist(), e1[pf].tolist(), e2[pf].tolist(), depth[hit].tolist()))
     out.sort()
     return out
+
+
+def _clock_plan(times: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How :func:`resample_warped` puts a track with frame ``times`` ``(F,)`` on the ``fps`` clock:
+    ``(clock frame numbers (M,), frame before (M,), weight of the frame after (M,))``; the value at
+    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`_resampled`)."""
+    t = np.asarray(times, dtype=float)
+    if t.ndim != 1 or len(t) == 0:
+        raise ValueError(f"find_interpenetrations: need times (F,) with F >= 1, got {t.shape}")
+    if len(t) > 1 and np.any(np.diff(t) <= 0):
+        raise ValueError("find_interpenetrations: times must be strictly increasing")
+    first = int(np.ceil(t[0] * fps - 1e-9))
+    last = int(np.floor(t[-1] * fps + 1e-9))
+    clock = np.arange(first, last + 1) / fps
+    frames = np.rint(clock * fps).astype(int)
+    if len(t) == 1:  # resample_warped repeats the one frame
+        return frames, np.zeros(len(clock), np.int64), np.zeros(len(clock))
+    idx = np.clip(np.searchsorted(t, clock, side="right") - 1, 0, len(t) - 2)
+    w = np.clip((clock - t[idx]) / (t[idx + 1] - t[idx]), 0.0, 1.0)
+    return frames, idx, w
+
+
+def _resampled(v: np.ndarray, idx: np.ndarray, w: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Values ``v (F, ...)`` at clock frames ``m`` (positions in the plan) of a :func:`_clock_plan`
+    ``(idx, w)``: the same arithmetic as :func:`resample_warped`, on those frames only."""
+    k, wm = idx[m], w[m].reshape((-1,) + (1,) * (v.ndim - 1))
+    return v[k] * (1.0 - wm) + v[np.minimum(k + 1, len(v) - 1)] * wm
+
+
+#: Slack (m) added to every capsule box: covers rounding, so that no pair whose computed depth
+#: exceeds the tolerance is pruned.
+_BOX_SLACK = 1e-9
+
+
+def _capsule_growth(rad: np.ndarray, tol: float) -> np.ndarray:
+    """How far each capsule's box reaches beyond its segment: ``rad - tol / 2`` plus :data:`_BOX_SLACK`."""
+    return rad - 0.5 * tol + _BOX_SLACK
+
+
+def _capsule_boxes(A: np.ndarray, B: np.ndarray, rad: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned boxes that prune the interpenetration test.  Capsule ``c`` at frame ``f`` is the
+    segment from ``A[:, f, c]`` to ``B[:, f, c]`` (``(3, F, C)``, x y z first) swept by ``rad[c]``.
+
+    Returns ``(lo, hi, body_lo, body_hi)``: ``lo``/``hi`` ``(3, F, C)`` the segment's box grown by
+    :func:`_capsule_growth`, ``body_lo``/``body_hi`` ``(3, F)`` the union of a frame's boxes.  Two
+    capsules that overlap by more than ``tol`` (``distance < r_a + r_b - tol``) have meeting boxes
+    (:func:`_boxes_meet`): on every axis their segments' extents are closer than the distance,
+    which is less than the sum of the two growths.  (The test compares ``lo <= hi`` as written,
+    so a growth may be negative, for a radius under ``tol / 2``.)  So do either capsule's box and
+    a box holding the other body's boxes, and two such body boxes."""
+    grow = _capsule_growth(rad, tol)
+    lo, hi = np.minimum(A, B) - grow, np.maximum(A, B) + grow
+    return lo, hi, lo.min(axis=-1), hi.max(axis=-1)
+
+
+def _boxes_meet(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
+    """Whether boxes ``(3, ...)`` (x y z first) meet on every axis (broadcast; touching counts)."""
+    m = (lo1[0] <= hi2[0]) & (lo2[0] <= hi1[0])
+    for k in (1, 2):
+        m &= (lo1[k] <= hi2[k]) & (lo2[k] <= hi1[k])
+    return m
+
+
+def _capsule_pairs(boxes: tuple[np.ndarray, ...], r1: np.ndarray, r2: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Capsule pairs whose boxes meet, for ``n`` pairs of bodies: body 1 of pair ``q`` is row
+    ``r1[q]`` of the :func:`_capsule_boxes` ``(lo, hi, body_lo, body_hi)`` (rows of ``C``
+    capsules), body 2 row ``r2[q]``.  Only capsules whose box meets the other body's box are
+    paired.  Returns ``(q, k1, k2)`` sorted by ``q``, where ``k = row * C + capsule`` indexes the
+    rows' capsules flat."""
+    lo, hi, blo, bhi = boxes
+    C = lo.shape[2]
+    take = np.take
+    lohi = np.concatenate([lo, hi])  # (6, rows, C)
+    b1, b2 = take(lohi, r1, axis=1), take(lohi, r2, axis=1)  # (6, n, C)
+    m1 = _boxes_meet(b1[:3], b1[3:], take(blo, r2, axis=1)[:, :, None], take(bhi, r2, axis=1)[:, :, None])
+    m2 = _boxes_meet(b2[:3], b2[3:], take(blo, r1, axis=1)[:, :, None], take(bhi, r1, axis=1)[:, :, None])
+    j1, j2 = np.flatnonzero(m1), np.flatnonzero(m2)  # q * C + capsule, by q
+    q1, q2 = j1 // C, j2 // C
+    b1, b2 = take(b1.reshape(6, -1), j1, axis=1), take(b2.reshape(6, -1), j2, axis=1)  # (6, listed)
+    # every listed capsule of body 1 with every listed capsule of body 2 of the same pair
+    n2 = np.bincount(q2, minlength=len(r1))
+    reps = n2[q1]
+    e1 = np.repeat(np.arange(len(j1)), reps)
+    e2 = np.repeat(np.cumsum(n2)[q1] - np.cumsum(reps), reps) + np.arange(len(e1))
+    b1, b2 = take(b1, e1, axis=1), take(b2, e2, axis=1)
+    keep = _boxes_meet(b1[:3], b1[3:], b2[:3], b2[3:])
+    e1, e2 = e1[keep], e2[keep]
+    q = q1[e1]
+    return q, r1[q] * C + j1[e1] % C, r2[q] * C + j2[e2] % C
