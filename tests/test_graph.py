@@ -451,7 +451,43 @@ def test_vectorized_blend_matches_one_jump_at_a_time(real):
     jpos = np.flatnonzero(jump)
     assert (np.diff(jpos) < 8).sum() > 10
     hips, rot = _local_poses(db, frames)
-    got_h, got_r = _blend(db, frames, jpos, hips, rot, 8, take)
+    f, blend_h, blend_r = _blend(db, frames, jpos, take[frames], 8)
+    # _blend returns the frames it touches: the first 8 after each jump, up to the next jump
+    owner = np.searchsorted(jpos, np.arange(len(frames)), side="right") - 1
+    touched = np.flatnonzero((owner >= 0) & (np.arange(len(frames)) - jpos[np.maximum(owner, 0)] < 8))
+    np.testing.assert_array_equal(f, touched)
+    got_h, got_r = hips.copy(), rot.copy()
+    got_h[f], got_r[f] = blend_h, blend_r
     ref_h, ref_r = _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, 8, take)
     np.testing.assert_allclose(got_h, ref_h, atol=1e-12)
     np.testing.assert_allclose(np.abs(np.sum(got_r * ref_r, -1)), 1.0, atol=1e-12)
+
+
+def test_assemble_positions_are_the_assembled_motions_forward_kinematics(real):
+    """Several sequences at once (one per character, as synthesis assembles a candidate): for each,
+    the world joint positions are those of assemble's motion and the ground frames are assemble's."""
+    from choreo.graph import assemble_ground, assemble_positions
+
+    db, g = real
+    rng = np.random.default_rng(5)
+    ends = db.take_stop[:40] - 1  # jumps off take ends (extrapolated successors) and jumps 1-3 frames apart
+    walks = [g.random_walk(rng, 400), g.random_walk(rng, 300)]
+    sequences = [np.concatenate([walks[0][:150], ends[:6], walks[0][150:]]), walks[1], walks[1][:1],
+                 np.concatenate([ends[10:20], rng.integers(0, db.n_frames, 10), walks[0][:100]])]
+    origins = [np.array([1.0, -2.0, 0.5]), None, np.array([0.0, 0.0, 3.0]), np.array([-4.0, 1.0, -2.0])]
+    # exact frames: blended ones (just after a jump), plain ones, the first, the last, repeats
+    exact = [np.array([0, 150, 151, 152, 160, 40, 40, -1]), np.array([5, 299]), np.array([0]), np.arange(0, 120, 7)]
+    for K in (0, 3, g.blend_frames):
+        out = assemble_positions(db, sequences, blend_frames=K, origins=origins, exact=exact)
+        assert len(out) == len(sequences)
+        for frames, origin, ex, (pos, ground) in zip(sequences, origins, exact, out):
+            motion, ref_ground = assemble(db, frames, blend_frames=K, origin=origin)
+            ref = motion.global_positions()
+            np.testing.assert_array_equal(ground, ref_ground)
+            np.testing.assert_array_equal(assemble_ground(db, frames, origin), ref_ground)
+            assert pos.shape == (len(frames), len(CANONICAL), 3)
+            np.testing.assert_allclose(pos, ref, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(pos[ex], ref[ex])  # bit for bit where asked
+    assert assemble_positions(db, []) == []
+    with pytest.raises(ValueError, match="origins"):
+        assemble_positions(db, sequences, origins=origins[:2])

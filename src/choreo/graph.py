@@ -69,12 +69,20 @@ over :attr:`GraphConfig.blend_frames` frames.  The ground-frame trajectory is no
 ``a -> b`` frame ``b``'s ground frame is aligned onto frame ``a + 1``'s (see
 :func:`successor_ground`), and the character continues from there.
 
+Joint positions of assembled motion (:func:`assemble_positions`, what synthesis needs for every
+candidate).  The assembled pose relative to the ground frame is the database frame's own except
+on the blended frames, so each database frame's joint positions in its own ground frame are
+computed once per database; a candidate then needs forward kinematics only on its blended
+frames, and one 2-D rigid transform per frame (the assembled ground frame) for all joints.
+
 2-D ground transforms are :class:`choreo.ground.Transform2D` (complex ``(r, p)``; a ground frame
 ``(x, z, heading)`` is ``(exp(i heading), z + i x)``) and compose with :func:`choreo.ground.compose`.
 """
 
 from __future__ import annotations
 
+import weakref
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -86,8 +94,8 @@ from scipy.sparse.csgraph import connected_components
 
 from . import cache
 from .ground import Transform2D, compose, from_ground, inverse, to_ground
-from .rotations import IDENTITY, qconj, qmul, qslerp
-from .skeleton import Motion, forward_kinematics
+from .rotations import qconj, qmul, qnormalize
+from .skeleton import Motion, forward_kinematics, forward_positions
 
 FORMAT_VERSION = 5
 
@@ -954,15 +962,160 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
     pose relative to the ground frame is blended, the ground trajectory is not.
 
     Returns the motion (root positions in metres, world frame) and its ground frames ``(n, 3)``.
+    :func:`assemble_positions` gives the world joint positions of such motions faster, and
+    :func:`assemble_ground` the ground frames alone.
     """
     frames = np.asarray(frames, dtype=np.int64)
+    jpos, take, ground_out = _assembled_ground(db, frames, origin)
+    # pose relative to each frame's own ground frame: hips position and rotations (joint 0 turned)
+    hips_local, rot = _local_poses(db, frames)
+    if blend_frames > 0 and len(jpos):
+        f, hips_f, rot_f = _blend(db, frames, jpos, take, blend_frames)
+        hips_local[f], rot[f] = hips_f, rot_f
+    root, rot = _world_pose(hips_local, rot, ground_out)
+    return Motion.from_root(db.skeleton, rot, root, db.fps), ground_out
+
+
+def assemble_ground(db, frames: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+    """The ground frames ``(n, 3)`` of :func:`assemble` (not blended, so ``blend_frames`` plays no part)."""
+    return _assembled_ground(db, np.asarray(frames, dtype=np.int64), origin)[2]
+
+
+def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 0,
+                       origins: Sequence[np.ndarray | None] | None = None,
+                       exact: Sequence[np.ndarray] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """World joint positions ``(n, J, 3)`` (m) and ground frames ``(n, 3)`` of the motion that
+    :func:`assemble` builds from each frame sequence, without building it.
+
+    ``sequences``: frame sequences ``(n_s,)`` (one per character of a candidate, say), each
+    assembled on its own with ``origins[s]`` (``None``: its own ground frame) and the same
+    ``blend_frames``.  Per sequence, the positions equal
+    ``assemble(db, frames, blend_frames, origin)[0].global_positions()`` to rounding (1e-14 m),
+    and bit for bit at the frame indices ``exact[s]`` (any number, repeats allowed), which
+    are computed that way; the ground frames are the same bit for bit.
+
+    How.  The assembled motion is each frame's pose relative to its own ground frame, carried
+    to the world by the assembled ground frame -- a turn about +Y and a floor translation -- and
+    that pose is the database frame's own except where a blend touches it (the first
+    ``blend_frames`` frames after each jump).  So the joint positions of every frame in its own
+    ground frame come from a table made once per database (:func:`prepare_assembly`), and only
+    the blended frames go through forward kinematics here
+    (:func:`choreo.skeleton.forward_positions`).  Floor positions are complex numbers ``z + i x``
+    (:mod:`choreo.ground`), so moving them to the world is ``r c + p`` with the ground frame's
+    transform ``(r, p)``.  This order of operations rounds differently from forward kinematics
+    in the world, hence ``exact``.  All sequences are blended and moved together, on one
+    concatenated frame axis: at these sizes numpy's cost per call matters as much as the
+    arithmetic.
+    """
+    seqs = [np.asarray(f, dtype=np.int64) for f in sequences]
+    origins = [None] * len(seqs) if origins is None else list(origins)
+    exact = [()] * len(seqs) if exact is None else list(exact)
+    if not len(origins) == len(exact) == len(seqs):
+        raise ValueError(f"assemble_positions: {len(seqs)} sequences but {len(origins)} origins "
+                         f"and {len(exact)} exact frame lists")
+    if not seqs:
+        return []
+    parts = [_assembled_ground(db, f, o) for f, o in zip(seqs, origins)]
+    lengths = np.array([len(f) for f in seqs])
+    starts = np.cumsum(lengths) - lengths
+    frames = np.concatenate(seqs)
+    ground = np.concatenate([g for _, _, g in parts])
+    jpos = np.concatenate([j + s for (j, _, _), s in zip(parts, starts)])
+    ex = np.concatenate([np.zeros(0, np.int64)] + [np.arange(n)[np.asarray(e, np.int64)] + s
+                                                   for e, s, n in zip(exact, starts, lengths)])
+    table_xz, table_y = _position_table(db)
+    xz, y = table_xz[frames], table_y[frames]
+    hips_ex, rot_ex = _local_poses(db, frames[ex])
+    if blend_frames > 0 and len(jpos):
+        take = np.concatenate([t for _, t, _ in parts])
+        end = np.repeat(starts + lengths, [len(j) for j, _, _ in parts])
+        f, hips, rot = _blend(db, frames, jpos, take, blend_frames, end)
+        pos = np.broadcast_to(db.skeleton.offsets, rot.shape[:2] + (3,)).copy()
+        pos[:, 0] = hips
+        local = forward_positions(db.skeleton.parents, rot, pos)
+        xz[f] = local[..., 2] + 1j * local[..., 0]
+        y[f] = local[..., 1]
+        k = np.minimum(np.searchsorted(f, ex), max(len(f) - 1, 0))
+        blended = (f[k] == ex) if len(f) else np.zeros(len(ex), bool)
+        hips_ex[blended], rot_ex[blended] = hips[k[blended]], rot[k[blended]]
+    t = from_ground(ground)
+    world = t.r[:, None] * xz + t.p[:, None]
+    out = np.empty(xz.shape + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = world.imag, y, world.real
+    if len(ex):  # as assemble and Motion.global_positions compute them
+        root, rot_ex = _world_pose(hips_ex, rot_ex, ground[ex])
+        pos = np.broadcast_to(db.skeleton.offsets, rot_ex.shape[:2] + (3,)).copy()
+        pos[:, 0] = root
+        out[ex] = forward_positions(db.skeleton.parents, rot_ex, pos)
+    return [(out[s:s + n], ground[s:s + n]) for s, n in zip(starts, lengths)]
+
+
+def prepare_assembly(db) -> None:
+    """Make the per-database tables that :func:`assemble` and :func:`assemble_positions` read.
+
+    They are made on first use anyway and kept while the database object lives (see
+    :func:`_db_table`); :func:`choreo.synthesis.generate` calls this before it forks workers so
+    that they share the tables.  For the default 43.5k frames: about 0.3 s and 30 MB.
+    """
+    _root_table(db)
+    _position_table(db)
+
+
+#: Per database object (weakly: gone with the database), tables by name (:func:`_db_table`).
+_DB_TABLES: "weakref.WeakKeyDictionary[Any, dict[str, Any]]" = weakref.WeakKeyDictionary()
+
+
+def _db_table(db, name: str, build):
+    """``build(db)``, made once per database object and kept while it lives (the database's
+    arrays must not be changed in place afterwards)."""
+    try:
+        tables = _DB_TABLES.setdefault(db, {})
+    except TypeError:  # not weak-referenceable: no caching
+        return build(db)
+    if name not in tables:
+        tables[name] = build(db)
+    return tables[name]
+
+
+def _root_table(db) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame's hips position in its own ground frame ``(N, 3)`` and hips rotation relative
+    to the ground heading ``(N, 4)`` (read-only; see :func:`_local_poses`)."""
+    def build(db):
+        hips = _to_local(db.root_positions[:, None, :], db.ground)[:, 0]
+        root = qmul(_yaw(-db.ground[:, 2]), np.asarray(db.rotations[:, 0], dtype=float))
+        hips.setflags(write=False)
+        root.setflags(write=False)
+        return hips, root
+    return _db_table(db, "root", build)
+
+
+def _position_table(db) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame's joint positions in its own ground frame (:func:`local_positions`): floor
+    positions ``z + i x`` ``(N, J)`` complex and heights ``(N, J)``, read-only."""
+    def build(db):
+        N, J = db.n_frames, len(db.skeleton)
+        xz, y = np.empty((N, J), complex), np.empty((N, J))
+        for s in range(0, N, 8192):  # chunks bound the forward kinematics' temporary arrays
+            p = local_positions(db, np.arange(s, min(N, s + 8192)))
+            xz[s:s + 8192] = p[..., 2] + 1j * p[..., 0]
+            y[s:s + 8192] = p[..., 1]
+        xz.setflags(write=False)
+        y.setflags(write=False)
+        return xz, y
+    return _db_table(db, "positions", build)
+
+
+def _assembled_ground(db, frames: np.ndarray, origin: np.ndarray | None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where ``frames (n,)`` jump, ``jpos (m,)`` (``frames[k-1] -> frames[k]``, within a take or
+    across takes), the take of every frame ``(n,)`` and the assembled ground frames ``(n, 3)``
+    (:func:`assemble`)."""
     n = len(frames)
     if n == 0:
         raise ValueError("assemble: no frames")
-    J = len(db.skeleton)
-    take = take_index(db)
+    take = np.searchsorted(db.take_stop, frames, side="right")  # takes are contiguous and in order
     jump = np.zeros(n, bool)
-    jump[1:] = (frames[1:] != frames[:-1] + 1) | (take[frames[1:]] != take[frames[:-1]])
+    jump[1:] = (frames[1:] != frames[:-1] + 1) | (take[1:] != take[:-1])
     seg = np.cumsum(jump)
     jpos = np.flatnonzero(jump)
     # alignment per stretch: A_0 = origin o g(f0)^-1 (or identity); A_k = A_{k-1} o succ(a) o g(b)^-1
@@ -978,22 +1131,20 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
         cr = np.cumprod(np.concatenate([A.r, Jx.r]))
         cp = np.concatenate([A.p, A.p + np.cumsum(cr[:-1] * Jx.p)])
         A = Transform2D(cr, cp)
-    ground_out = to_ground(compose(Transform2D(A.r[seg], A.p[seg]), g))
+    return jpos, take, to_ground(compose(Transform2D(A.r[seg], A.p[seg]), g))
 
-    # pose relative to each frame's own ground frame: hips position and rotations (joint 0 turned)
-    hips_local = _to_local(db.root_positions[frames][:, None, :], db.ground[frames])[:, 0]
-    rot = np.array(db.rotations[frames], dtype=float)
-    rot[:, 0] = qmul(_yaw(-db.ground[frames, 2]), rot[:, 0])
-    if blend_frames > 0 and len(jpos):
-        hips_local, rot = _blend(db, frames, jpos, hips_local, rot, blend_frames, take)
-    # back to the world: the assembled ground frames carry the local pose
-    root = np.empty((n, 3))
-    c, s = np.cos(ground_out[:, 2]), np.sin(ground_out[:, 2])
-    root[:, 0] = ground_out[:, 0] + c * hips_local[:, 0] + s * hips_local[:, 2]
-    root[:, 2] = ground_out[:, 1] - s * hips_local[:, 0] + c * hips_local[:, 2]
-    root[:, 1] = hips_local[:, 1]
-    rot[:, 0] = qmul(_yaw(ground_out[:, 2]), rot[:, 0])
-    return Motion.from_root(db.skeleton, rot, root, db.fps), ground_out
+
+def _world_pose(hips: np.ndarray, rot: np.ndarray, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Root world positions ``(n, 3)`` and rotations ``(n, J, 4)`` (joint 0 turned to the world) of
+    ground-relative poses (:func:`_local_poses`) placed on ground frames ``(n, 3)``; ``rot`` is
+    changed in place."""
+    root = np.empty((len(hips), 3))
+    c, s = np.cos(ground[:, 2]), np.sin(ground[:, 2])
+    root[:, 0] = ground[:, 0] + c * hips[:, 0] + s * hips[:, 2]
+    root[:, 2] = ground[:, 1] - s * hips[:, 0] + c * hips[:, 2]
+    root[:, 1] = hips[:, 1]
+    rot[:, 0] = qmul(_yaw(ground[:, 2]), rot[:, 0])
+    return root, rot
 
 
 def _yaw(h: np.ndarray) -> np.ndarray:
@@ -1013,53 +1164,83 @@ def blend_weights(k: np.ndarray, blend_frames: int) -> np.ndarray:
 def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Hips position in the ground frame ``(m, 3)`` and rotations ``(m, J, 4)`` (joint 0 relative
     to the ground heading) of frames ``f (m,)``."""
-    hips = _to_local(db.root_positions[f][:, None, :], db.ground[f])[:, 0]
+    hips, root = _root_table(db)
     rot = np.array(db.rotations[f], dtype=float)
-    rot[:, 0] = qmul(_yaw(-db.ground[f, 2]), rot[:, 0])
-    return hips, rot
+    rot[:, 0] = root[f]
+    return hips[f], rot
 
 
-def _blend(db, frames, jpos, hips, rot, K, take):
-    """Offset blending in ground-relative pose space (see :func:`assemble`).
+def _fade(drot: np.ndarray, owner: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``qslerp(IDENTITY, drot[owner], w)`` (bit for bit) for offsets ``drot (m, J, 4)``,
+    ``owner (p,)`` and weights ``w (p,)``: ``(p, J, 4)``, with the angles worked out once per offset."""
+    dot = drot[..., 3:4]  # IDENTITY . q
+    b = np.where(dot < 0, -drot, drot)
+    dot = np.abs(dot)
+    close = dot > 0.9995
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    safe = np.where(close, 1.0, np.sin(theta))
+    t = w[:, None, None]
+    theta, safe, close, b = theta[owner], safe[owner], close[owner], b[owner]
+    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(close, t, np.sin(t * theta) / safe)
+    q = wb * b  # wa * IDENTITY + wb * b
+    q[..., 3:4] += wa
+    return qnormalize(q)
+
+
+def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
+           end: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Offset blending in ground-relative pose space (see :func:`assemble`), on the frames it touches.
 
     At jump ``k`` (``frames[k-1] -> frames[k]``) the offset takes the pose that would have
     followed ``a = frames[k-1]`` -- frame ``a + 1``, or past the take's end a step extrapolated
     from ``a - 1`` and ``a`` -- *as it was played*, i.e. with what is left of the previous
     jump's offset when that jump is less than ``K`` frames back, onto frame ``frames[k]``; it
     fades out over ``K`` frames or until the next jump.  Successor poses and the fading are
-    computed for all jumps at once; only the offsets of jumps that follow one another within
-    ``K`` frames are chained one by one.
+    computed for all jumps at once; the offsets of jumps that follow one another within ``K``
+    frames are chained one link at a time (all second jumps of such runs at once, then all
+    third ones, ...).
+
+    ``jpos (m,)``: the jumps' positions in ``frames``, increasing; ``take (n,)``: the take of
+    each frame.  ``frames`` may be several sequences one after the other (see
+    :func:`assemble_positions`): ``end (m,)`` is then where each jump's sequence ends
+    (exclusive), and neither an offset nor a chain runs past it.  Returns ``f (p,)``, the
+    positions in ``frames`` that a blend touches (increasing), and the blended pose there as
+    :func:`_local_poses` gives poses: hips ``(p, 3)``, rotations ``(p, J, 4)``.
     """
     n = len(frames)
+    end = np.full(len(jpos), n) if end is None else np.asarray(end)
+    reach = np.minimum(np.minimum(np.append(jpos[1:], n), end) - jpos, K)  # frames each offset covers
+    owner = np.repeat(np.arange(len(jpos)), reach)
+    first = np.cumsum(reach) - reach  # where each jump's own frame is in f
+    age = np.arange(len(owner)) - first[owner]
+    f = jpos[owner] + age
+    hips, rot = _local_poses(db, frames[f])
     a = frames[jpos - 1]
-    inside = a + 1 < db.take_stop[take[a]]
+    ta = take[jpos - 1]
+    inside = a + 1 < db.take_stop[ta]
     s_hips, s_rot = _local_poses(db, np.where(inside, a + 1, a))
     if not inside.all():
         o = np.flatnonzero(~inside)
-        h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[take[a[o]]]))
+        h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[ta[o]]))
         s_hips[o] = 2 * s_hips[o] - h1
         s_rot[o] = qmul(s_rot[o], qmul(qconj(r1), s_rot[o]))
-    dpos = s_hips - hips[jpos]
-    drot = qmul(s_rot, qconj(rot[jpos]))
+    dpos = s_hips - hips[first]
+    drot = qmul(s_rot, qconj(rot[first]))
     gap = np.diff(jpos, prepend=-K)
-    for x in np.flatnonzero(gap < K):  # the previous jump's offset is still fading: chain it
-        w = blend_weights(np.array([gap[x]]), K)[0]
-        sh = s_hips[x] + w * dpos[x - 1]
-        sr = qmul(qslerp(np.broadcast_to(IDENTITY, drot[x - 1].shape), drot[x - 1], np.full(len(drot[x - 1]), w)),
-                  s_rot[x])
-        dpos[x] = sh - hips[jpos[x]]
-        drot[x] = qmul(sr, qconj(rot[jpos[x]]))
-    owner = np.cumsum(np.isin(np.arange(n), jpos)) - 1  # the last jump at or before each frame
-    f = np.flatnonzero(owner >= 0)
-    age = f - jpos[owner[f]]
-    f, j, age = f[age < K], owner[f][age < K], age[age < K]
+    chained = (gap < K) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
+    ids = np.arange(len(jpos))
+    link = ids - np.maximum.accumulate(np.where(chained, 0, ids))  # 0 unchained, 1 chained to an unchained jump, ...
+    for d in range(1, int(link.max()) + 1):
+        x = np.flatnonzero(link == d)
+        w = blend_weights(gap[x], K)
+        sh = s_hips[x] + w[:, None] * dpos[x - 1]
+        sr = qmul(_fade(drot, x - 1, w), s_rot[x])
+        dpos[x] = sh - hips[first[x]]
+        drot[x] = qmul(sr, qconj(rot[first[x]]))
     w = blend_weights(age, K)
-    hips, rot = hips.copy(), rot.copy()
-    hips[f] += w[:, None] * dpos[j]
-    J = rot.shape[1]
-    d = qslerp(np.broadcast_to(IDENTITY, (len(f), J, 4)), drot[j], np.broadcast_to(w[:, None], (len(f), J)))
-    rot[f] = qmul(d, rot[f])
-    return hips, rot
+    hips = hips + w[:, None] * dpos[owner]
+    return f, hips, qmul(_fade(drot, owner, w), rot)
 
 
 # ---------------------------------------------------------------------------- caching

@@ -14,6 +14,12 @@ Shapes (F frames, J joints):
 Units are whatever the source says (a parsed BVH keeps its file units); the canonical
 database is in metres, Y up (see :mod:`choreo.retarget`).  Arrays handed out by
 :class:`Skeleton` are read-only.
+
+Forward kinematics: :func:`forward_kinematics` loops over joints, each step vectorized over
+frames.  :func:`forward_positions` gives the same world positions with the same arithmetic
+(bit for bit) but handles all joints of one tree depth in one step (the canonical skeleton's
+25 non-root joints lie at 7 depths), which matters when there are few frames and the per-step cost of
+numpy dominates (assembling candidates, :func:`choreo.graph.assemble_positions`).
 """
 
 from __future__ import annotations
@@ -173,3 +179,51 @@ def forward_kinematics(
         gpos[:, j] = gpos[:, p] + qrot(grot[:, p], positions[:, j])
         grot[:, j] = qmul(grot[:, p], rotations[:, j])
     return grot, gpos
+
+
+def depth_levels(parents: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Joints ``(k,)`` of each tree depth 1, 2, ... (the root, depth 0, is left out)."""
+    parents = np.asarray(parents)
+    depth = np.zeros(len(parents), np.int64)
+    for j in range(1, len(parents)):
+        depth[j] = depth[parents[j]] + 1
+    return tuple(np.flatnonzero(depth == d) for d in range(1, int(depth.max(initial=0)) + 1))
+
+
+def forward_positions(parents: np.ndarray, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """World positions ``(F, J, 3)`` from local rotations ``(F, J, 4)`` and translations ``(F, J, 3)``.
+
+    Equal bit for bit to ``forward_kinematics(parents, rotations, positions)[1]``: per joint the
+    same products and sums as :func:`~choreo.rotations.qrot` and :func:`~choreo.rotations.qmul`,
+    written out on component arrays ``(J, F)`` (contiguous, unlike the components of an
+    ``(F, J, 4)`` array), one tree depth at a time (:func:`depth_levels`); world rotations of
+    joints without children are not needed and not computed.
+    """
+    parents = np.asarray(parents)
+    F, J = rotations.shape[:2]
+    q = np.ascontiguousarray(np.moveaxis(np.asarray(rotations, dtype=float), -1, 0).swapaxes(1, 2))  # (4, J, F)
+    t = np.ascontiguousarray(np.moveaxis(np.asarray(positions, dtype=float), -1, 0).swapaxes(1, 2))  # (3, J, F)
+    grot = np.empty((4, J, F))
+    gpos = np.empty((3, J, F))
+    grot[:, 0], gpos[:, 0] = q[:, 0], t[:, 0]
+    has_child = np.zeros(J, bool)
+    has_child[parents[1:]] = True
+    for js in depth_levels(parents):
+        ps = parents[js]
+        ux, uy, uz, uw = grot[:, ps]
+        vx, vy, vz = t[:, js]
+        # qrot(u, v) = v + w t + u x t with t = 2 u x v
+        tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+        px, py, pz = gpos[:, ps]
+        gpos[0, js] = px + (vx + uw * tx + (uy * tz - uz * ty))
+        gpos[1, js] = py + (vy + uw * ty + (uz * tx - ux * tz))
+        gpos[2, js] = pz + (vz + uw * tz + (ux * ty - uy * tx))
+        inner = has_child[js]
+        if inner.any():
+            ax, ay, az, aw = grot[:, ps[inner]]
+            bx, by, bz, bw = q[:, js[inner]]
+            grot[:, js[inner]] = (aw * bx + ax * bw + ay * bz - az * by,
+                                  aw * by - ax * bz + ay * bw + az * bx,
+                                  aw * bz + ax * by - ay * bx + az * bw,
+                                  aw * bw - ax * bx - ay * by - az * bz)
+    return gpos.transpose(2, 1, 0)

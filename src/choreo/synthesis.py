@@ -80,9 +80,10 @@ pruning empties an event because of its edges to a neighbour.
 Assembly and editing
 --------------------
 Each character plays its clips and the expanded paths between them (:func:`choreo.graph.assemble`
-with the graph's blending), starting at ``W o S`` of its first node, at time
-``tau + s`` of its first node, 1 / fps a frame.  Interactions (Eq. 6-8) are placed at each
-pair's contact frames (reference: the pair's interpersonal transform, parts and contact
+with the graph's blending; a candidate's world joint positions come from
+:func:`choreo.graph.assemble_positions`, all characters at once), starting at ``W o S`` of its
+first node, at time ``tau + s`` of its first node, 1 / fps a frame.  Interactions (Eq. 6-8) are
+placed at each pair's contact frames (reference: the pair's interpersonal transform, parts and contact
 distance) and, for group single-verb events, between participant 0 and each other participant
 at their clips' first frames (reference: the formation).  :func:`choreo.editing.edit` removes
 the residuals.  :func:`track_closure` measures each cycle's closure on the trajectories
@@ -122,7 +123,7 @@ from . import ground as gr
 from .annotations import BODY_PARTS, VERBS
 from .editing import EditConfig, EditResult, Interaction, Track, edit
 from .eventgraph import CycleOrder, EventGraph, PseudoNodeConfig, insert_pseudo_nodes, order_cycles
-from .graph import assemble
+from .graph import assemble, assemble_ground, assemble_positions, prepare_assembly
 from .ground import Transform2D
 from .rotations import qmul, qslerp
 from .skeleton import Motion
@@ -1232,15 +1233,11 @@ def assemble_candidate(db, graph, paths, cascade: Cascade, selection: Selection,
     t0 = time.perf_counter()
     W, tau = place_nodes(cascade, selection.node_choice, selection.path)
     g = cascade.graph
-    plans, tracks, offsets = [], [], {}
+    plans, offsets = [], {}
     for c, name in enumerate(g.characters):
         if not g.chains[c]:
             raise SynthesisError(f"character {name!r} takes part in no event; remove it or give it an event")
         plan = _plan_character(cascade, c, selection.node_choice, selection.path, W, tau, paths)
-        motion, ground = assemble(db, plan.frames, blend_frames=int(graph.blend_frames), origin=plan.origin)
-        pos = motion.global_positions() if config.positions else None
-        times = plan.t0 + np.arange(len(plan.frames)) / db.fps
-        tracks.append(Track(name, ground, times, pos))
         plans.append(plan)
         for n, off, _ in plan.spans:
             offsets[(c, n)] = off
@@ -1249,6 +1246,18 @@ def assemble_candidate(db, graph, paths, cascade: Cascade, selection: Selection,
         new = _node_interactions(db, cascade, n, int(selection.node_choice[n]), offsets)
         inters.extend(new)
         inodes.extend([n] * len(new))
+    if config.positions:
+        # all characters at once; the interaction frames bit for bit as forward kinematics of the
+        # assembled motion gives them: editing's Eq. 8 reads them there, and its solve turns even
+        # 1e-15 m differences into visible ones (choreo.graph.assemble_positions)
+        exact = [[it.k for it in inters if it.i == c] + [it.l for it in inters if it.j == c]
+                 for c in range(len(plans))]
+        assembled = assemble_positions(db, [p.frames for p in plans], blend_frames=int(graph.blend_frames),
+                                       origins=[p.origin for p in plans], exact=exact)
+    else:
+        assembled = [(None, assemble_ground(db, p.frames, p.origin)) for p in plans]
+    tracks = [Track(name, ground, plan.t0 + np.arange(len(plan.frames)) / db.fps, pos)
+              for name, plan, (pos, ground) in zip(g.characters, plans, assembled)]
     t1 = time.perf_counter()
     timing["assembly"] += t1 - t0
     result = edit(tracks, inters, config.edit) if config.run_editing else None
@@ -1618,6 +1627,10 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     track_origin = np.zeros((n, C, 3))
     offs, dts, lens, metrics = [], [], [], []
     ctx = _CandidateContext(db, graph, paths, cascade, config, fm, tuple(cand_seq.spawn(n)))
+    if config.positions:  # per-database tables, made once (here, so that forked workers share them)
+        t0 = time.perf_counter()
+        prepare_assembly(db)
+        timing["assembly"] += time.perf_counter() - t0
     for i, rec in enumerate(_candidate_records(ctx, n, workers, progress)):
         node_choice[i], path[i], closure[i] = rec.node_choice, rec.path, rec.closure
         placement[i], start_time[i] = rec.placement, rec.start_time
