@@ -576,7 +576,19 @@ class MotionGraph:
 
 
 def build_graph(db, config: GraphConfig = GraphConfig()) -> MotionGraph:
-    """Find transitions, prune, and return the :class:`MotionGraph` of database ``db``."""
+    """Find transitions, prune, and return the :class:`MotionGraph` of database ``db``.
+
+    Built with one BLAS thread: the distances come from matrix products whose rounding
+    depends on how BLAS splits them across threads, and a distance on a threshold then
+    flips a transition (seen: two builds of the same database, one transition apart).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1, user_api="blas"):
+        return _build_graph(db, config)
+
+
+def _build_graph(db, config: GraphConfig) -> MotionGraph:
     import time
 
     t0 = time.perf_counter()
