@@ -94,7 +94,7 @@ from scipy.sparse.csgraph import connected_components
 
 from . import cache
 from .ground import Transform2D, compose, from_ground, inverse, to_ground
-from .rotations import qconj, qmul, qnormalize
+from .rotations import qconj, qmul
 from .skeleton import Motion, forward_kinematics, forward_positions
 
 FORMAT_VERSION = 5
@@ -966,7 +966,7 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
     :func:`assemble_ground` the ground frames alone.
     """
     frames = np.asarray(frames, dtype=np.int64)
-    jpos, take, ground_out = _assembled_ground(db, frames, origin)
+    jpos, _, take, ground_out = _assembled_ground(db, frames, np.zeros(1, np.int64), [origin])
     # pose relative to each frame's own ground frame: hips position and rotations (joint 0 turned)
     hips_local, rot = _local_poses(db, frames)
     if blend_frames > 0 and len(jpos):
@@ -978,7 +978,7 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
 
 def assemble_ground(db, frames: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
     """The ground frames ``(n, 3)`` of :func:`assemble` (not blended, so ``blend_frames`` plays no part)."""
-    return _assembled_ground(db, np.asarray(frames, dtype=np.int64), origin)[2]
+    return _assembled_ground(db, np.asarray(frames, dtype=np.int64), np.zeros(1, np.int64), [origin])[3]
 
 
 def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 0,
@@ -1015,38 +1015,34 @@ def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 
                          f"and {len(exact)} exact frame lists")
     if not seqs:
         return []
-    parts = [_assembled_ground(db, f, o) for f, o in zip(seqs, origins)]
     lengths = np.array([len(f) for f in seqs])
     starts = np.cumsum(lengths) - lengths
     frames = np.concatenate(seqs)
-    ground = np.concatenate([g for _, _, g in parts])
-    jpos = np.concatenate([j + s for (j, _, _), s in zip(parts, starts)])
+    jpos, end, take, ground = _assembled_ground(db, frames, starts, origins)
     ex = np.concatenate([np.zeros(0, np.int64)] + [np.arange(n)[np.asarray(e, np.int64)] + s
                                                    for e, s, n in zip(exact, starts, lengths)])
+    J = len(db.skeleton)
+    hips_ex, rot_ex = _local_poses(db, frames[ex])
+    f, hips, rot = np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, J, 4))
+    if blend_frames > 0 and len(jpos):
+        f, hips, rot = _blend(db, frames, jpos, take, blend_frames, end, _inner_joints(db.skeleton.parents))
+        k = np.minimum(np.searchsorted(f, ex), len(f) - 1)
+        blended = f[k] == ex
+        hips_ex[blended], rot_ex[blended] = hips[k[blended]], rot[k[blended]]
+    root_ex, rot_ex = _world_pose(hips_ex, rot_ex, ground[ex])  # as assemble does
+    # one forward kinematics: the blended frames in their ground frames, the exact ones in the world
+    pos = np.broadcast_to(db.skeleton.offsets, (len(f) + len(ex), J, 3)).copy()
+    pos[:, 0] = np.concatenate([hips, root_ex])
+    fk = forward_positions(db.skeleton.parents, np.concatenate([rot, rot_ex]), pos)
     table_xz, table_y = _position_table(db)
     xz, y = table_xz[frames], table_y[frames]
-    hips_ex, rot_ex = _local_poses(db, frames[ex])
-    if blend_frames > 0 and len(jpos):
-        take = np.concatenate([t for _, t, _ in parts])
-        end = np.repeat(starts + lengths, [len(j) for j, _, _ in parts])
-        f, hips, rot = _blend(db, frames, jpos, take, blend_frames, end)
-        pos = np.broadcast_to(db.skeleton.offsets, rot.shape[:2] + (3,)).copy()
-        pos[:, 0] = hips
-        local = forward_positions(db.skeleton.parents, rot, pos)
-        xz[f] = local[..., 2] + 1j * local[..., 0]
-        y[f] = local[..., 1]
-        k = np.minimum(np.searchsorted(f, ex), max(len(f) - 1, 0))
-        blended = (f[k] == ex) if len(f) else np.zeros(len(ex), bool)
-        hips_ex[blended], rot_ex[blended] = hips[k[blended]], rot[k[blended]]
+    xz[f] = fk[:len(f), :, 2] + 1j * fk[:len(f), :, 0]
+    y[f] = fk[:len(f), :, 1]
     t = from_ground(ground)
     world = t.r[:, None] * xz + t.p[:, None]
     out = np.empty(xz.shape + (3,))
     out[..., 0], out[..., 1], out[..., 2] = world.imag, y, world.real
-    if len(ex):  # as assemble and Motion.global_positions compute them
-        root, rot_ex = _world_pose(hips_ex, rot_ex, ground[ex])
-        pos = np.broadcast_to(db.skeleton.offsets, rot_ex.shape[:2] + (3,)).copy()
-        pos[:, 0] = root
-        out[ex] = forward_positions(db.skeleton.parents, rot_ex, pos)
+    out[ex] = fk[len(f):]
     return [(out[s:s + n], ground[s:s + n]) for s, n in zip(starts, lengths)]
 
 
@@ -1055,7 +1051,7 @@ def prepare_assembly(db) -> None:
 
     They are made on first use anyway and kept while the database object lives (see
     :func:`_db_table`); :func:`choreo.synthesis.generate` calls this before it forks workers so
-    that they share the tables.  For the default 43.5k frames: about 0.3 s and 30 MB.
+    that they share the tables.  For the default 43.5k frames: about 0.15 s and 30 MB.
     """
     _root_table(db)
     _position_table(db)
@@ -1090,13 +1086,17 @@ def _root_table(db) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _position_table(db) -> tuple[np.ndarray, np.ndarray]:
-    """Every frame's joint positions in its own ground frame (:func:`local_positions`): floor
-    positions ``z + i x`` ``(N, J)`` complex and heights ``(N, J)``, read-only."""
+    """Every frame's joint positions in its own ground frame (:func:`local_positions`, to rounding:
+    forward kinematics of the pose :func:`_local_poses` gives): floor positions ``z + i x``
+    ``(N, J)`` complex and heights ``(N, J)``, read-only."""
     def build(db):
         N, J = db.n_frames, len(db.skeleton)
         xz, y = np.empty((N, J), complex), np.empty((N, J))
         for s in range(0, N, 8192):  # chunks bound the forward kinematics' temporary arrays
-            p = local_positions(db, np.arange(s, min(N, s + 8192)))
+            hips, rot = _local_poses(db, np.arange(s, min(N, s + 8192)))
+            pos = np.broadcast_to(db.skeleton.offsets, rot.shape[:2] + (3,)).copy()
+            pos[:, 0] = hips
+            p = forward_positions(db.skeleton.parents, rot, pos)
             xz[s:s + 8192] = p[..., 2] + 1j * p[..., 0]
             y[s:s + 8192] = p[..., 1]
         xz.setflags(write=False)
@@ -1105,33 +1105,61 @@ def _position_table(db) -> tuple[np.ndarray, np.ndarray]:
     return _db_table(db, "positions", build)
 
 
-def _assembled_ground(db, frames: np.ndarray, origin: np.ndarray | None
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where ``frames (n,)`` jump, ``jpos (m,)`` (``frames[k-1] -> frames[k]``, within a take or
-    across takes), the take of every frame ``(n,)`` and the assembled ground frames ``(n, 3)``
-    (:func:`assemble`)."""
-    n = len(frames)
-    if n == 0:
+def _assembled_ground(db, frames: np.ndarray, starts: np.ndarray, origins: Sequence[np.ndarray | None]
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ground side of :func:`assemble` for sequences laid one after the other in ``frames (n,)``,
+    sequence ``s`` starting at ``starts[s]`` and placed on ``origins[s]``.
+
+    Returns where the frames jump, ``jpos (m,)`` (``frames[k-1] -> frames[k]`` inside a
+    sequence, within a take or across takes), where each jump's sequence ends ``(m,)``
+    (exclusive), the take of every frame ``(n,)`` and the assembled ground frames ``(n, 3)``.
+    Each sequence's alignments are accumulated on a row of their own (one row per sequence,
+    padded), in the order and with the operations of one sequence alone.
+    """
+    n, S = len(frames), len(starts)
+    lengths = np.diff(np.append(starts, n))
+    if S == 0 or lengths.min() <= 0:
         raise ValueError("assemble: no frames")
     take = np.searchsorted(db.take_stop, frames, side="right")  # takes are contiguous and in order
     jump = np.zeros(n, bool)
     jump[1:] = (frames[1:] != frames[:-1] + 1) | (take[1:] != take[:-1])
-    seg = np.cumsum(jump)
+    jump[starts] = False
     jpos = np.flatnonzero(jump)
-    # alignment per stretch: A_0 = origin o g(f0)^-1 (or identity); A_k = A_{k-1} o succ(a) o g(b)^-1
+    seq = np.repeat(np.arange(S), lengths)
     g = from_ground(db.ground[frames])
-    if origin is None:
-        A = Transform2D(np.ones(1, complex), np.zeros(1, complex))
-    else:
-        o = from_ground(np.asarray(origin, float)[None])
-        A = compose(o, inverse(Transform2D(g.r[:1], g.p[:1])))
+    # alignment per stretch: A_0 = origin o g(f0)^-1 (or identity); A_k = A_{k-1} o succ(a) o g(b)^-1
+    r0, p0 = np.ones(S, complex), np.zeros(S, complex)
+    placed = [s for s, o in enumerate(origins) if o is not None]
+    if placed:
+        o = from_ground(np.array([origins[s] for s in placed], float))
+        first = starts[placed]
+        a0 = compose(o, inverse(Transform2D(g.r[first], g.p[first])))
+        r0[placed], p0[placed] = a0.r, a0.p
+    js = seq[jpos]
+    count = np.bincount(js, minlength=S)
+    col = np.arange(len(jpos)) - np.repeat(np.cumsum(count) - count, count) + 1  # column of each jump in its row
+    R = np.ones((S, int(count.max()) + 1), complex)
+    R[:, 0] = r0
+    Pr = np.zeros(R.shape, complex)
     if len(jpos):
         succ = from_ground(successor_ground_of(db.ground, db.take_start, db.take_stop, frames[jpos - 1]))
         Jx = compose(succ, inverse(Transform2D(g.r[jpos], g.p[jpos])))
-        cr = np.cumprod(np.concatenate([A.r, Jx.r]))
-        cp = np.concatenate([A.p, A.p + np.cumsum(cr[:-1] * Jx.p)])
-        A = Transform2D(cr, cp)
-    return jpos, take, to_ground(compose(Transform2D(A.r[seg], A.p[seg]), g))
+        R[js, col] = Jx.r
+    cr = np.cumprod(R, axis=1)
+    if len(jpos):
+        Pr[js, col] = cr[js, col - 1] * Jx.p
+    cp = p0[:, None] + np.cumsum(Pr, axis=1)
+    c = np.cumsum(jump)
+    stretch = c - c[starts][seq]  # stretch of each frame inside its sequence
+    ground = to_ground(compose(Transform2D(cr[seq, stretch], cp[seq, stretch]), g))
+    return jpos, (starts + lengths)[js], take, ground
+
+
+def _inner_joints(parents: np.ndarray) -> np.ndarray:
+    """Joints with children ``(k,)``: the only ones whose rotations move other joints."""
+    has_child = np.zeros(len(parents), bool)
+    has_child[np.asarray(parents)[1:]] = True
+    return np.flatnonzero(has_child)
 
 
 def _world_pose(hips: np.ndarray, rot: np.ndarray, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1170,26 +1198,31 @@ def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hips[f], rot
 
 
-def _fade(drot: np.ndarray, owner: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``qslerp(IDENTITY, drot[owner], w)`` (bit for bit) for offsets ``drot (m, J, 4)``,
-    ``owner (p,)`` and weights ``w (p,)``: ``(p, J, 4)``, with the angles worked out once per offset."""
+def _fade(drot: np.ndarray, w: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
+    """``qslerp(IDENTITY, drot[owner], w)``, bit for bit, for offsets ``drot (m, J, 4)``, weights
+    ``w (p,)`` in ``[0, 1]`` and ``owner (p,)`` (default: ``drot`` itself, ``p = m``): ``(p, J, 4)``,
+    with the angles worked out once per offset."""
     dot = drot[..., 3:4]  # IDENTITY . q
     b = np.where(dot < 0, -drot, drot)
     dot = np.abs(dot)
     close = dot > 0.9995
     theta = np.arccos(np.clip(dot, -1.0, 1.0))
     safe = np.where(close, 1.0, np.sin(theta))
+    if owner is not None:
+        theta, safe, close, b = theta[owner], safe[owner], close[owner], b[owner]
     t = w[:, None, None]
-    theta, safe, close, b = theta[owner], safe[owner], close[owner], b[owner]
     wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
     wb = np.where(close, t, np.sin(t * theta) / safe)
     q = wb * b  # wa * IDENTITY + wb * b
     q[..., 3:4] += wa
-    return qnormalize(q)
+    # qnormalize: the scalar part is >= 0 already (b's is, and wa, wb >= 0), so no sign flip
+    n = np.sqrt(np.add.reduce(q * q, axis=-1, keepdims=True))  # = np.linalg.norm(q, axis=-1, keepdims=True)
+    return q / np.where(n > 0, n, 1.0)
 
 
 def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
-           end: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           end: np.ndarray | None = None, joints: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Offset blending in ground-relative pose space (see :func:`assemble`), on the frames it touches.
 
     At jump ``k`` (``frames[k-1] -> frames[k]``) the offset takes the pose that would have
@@ -1204,12 +1237,15 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
     ``jpos (m,)``: the jumps' positions in ``frames``, increasing; ``take (n,)``: the take of
     each frame.  ``frames`` may be several sequences one after the other (see
     :func:`assemble_positions`): ``end (m,)`` is then where each jump's sequence ends
-    (exclusive), and neither an offset nor a chain runs past it.  Returns ``f (p,)``, the
-    positions in ``frames`` that a blend touches (increasing), and the blended pose there as
-    :func:`_local_poses` gives poses: hips ``(p, 3)``, rotations ``(p, J, 4)``.
+    (exclusive), and neither an offset nor a chain runs past it.  ``joints``: blend only these
+    joints' rotations (default all); the others keep their frame's own -- enough for joint
+    positions, which never depend on the rotation of a joint without children.  Returns
+    ``f (p,)``, the positions in ``frames`` that a blend touches (increasing), and the blended
+    pose there as :func:`_local_poses` gives poses: hips ``(p, 3)``, rotations ``(p, J, 4)``.
     """
     n = len(frames)
     end = np.full(len(jpos), n) if end is None else np.asarray(end)
+    sub = slice(None) if joints is None else np.asarray(joints)
     reach = np.minimum(np.minimum(np.append(jpos[1:], n), end) - jpos, K)  # frames each offset covers
     owner = np.repeat(np.arange(len(jpos)), reach)
     first = np.cumsum(reach) - reach  # where each jump's own frame is in f
@@ -1220,27 +1256,32 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
     ta = take[jpos - 1]
     inside = a + 1 < db.take_stop[ta]
     s_hips, s_rot = _local_poses(db, np.where(inside, a + 1, a))
+    s_rot = s_rot[:, sub]
     if not inside.all():
         o = np.flatnonzero(~inside)
         h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[ta[o]]))
         s_hips[o] = 2 * s_hips[o] - h1
-        s_rot[o] = qmul(s_rot[o], qmul(qconj(r1), s_rot[o]))
-    dpos = s_hips - hips[first]
-    drot = qmul(s_rot, qconj(rot[first]))
+        s_rot[o] = qmul(s_rot[o], qmul(qconj(r1[:, sub]), s_rot[o]))
+    hips_b, inv_b = hips[first], qconj(rot[first][:, sub])  # the pose each jump lands on
+    dpos = s_hips - hips_b
+    drot = qmul(s_rot, inv_b)
     gap = np.diff(jpos, prepend=-K)
     chained = (gap < K) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
     ids = np.arange(len(jpos))
     link = ids - np.maximum.accumulate(np.where(chained, 0, ids))  # 0 unchained, 1 chained to an unchained jump, ...
-    for d in range(1, int(link.max()) + 1):
-        x = np.flatnonzero(link == d)
-        w = blend_weights(gap[x], K)
-        sh = s_hips[x] + w[:, None] * dpos[x - 1]
-        sr = qmul(_fade(drot, x - 1, w), s_rot[x])
-        dpos[x] = sh - hips[first[x]]
-        drot[x] = qmul(sr, qconj(rot[first[x]]))
+    if link.max(initial=0) > 0:
+        w_gap = blend_weights(gap, K)  # what is left of the previous offset at each jump
+        by_link = np.argsort(link, kind="stable")
+        bounds = np.searchsorted(link[by_link], np.arange(1, link.max() + 2))
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            x = by_link[lo:hi]
+            w = w_gap[x]
+            dpos[x] = (s_hips[x] + w[:, None] * dpos[x - 1]) - hips_b[x]
+            drot[x] = qmul(qmul(_fade(drot[x - 1], w), s_rot[x]), inv_b[x])
     w = blend_weights(age, K)
     hips = hips + w[:, None] * dpos[owner]
-    return f, hips, qmul(_fade(drot, owner, w), rot)
+    rot[:, sub] = qmul(_fade(drot, w, owner), rot[:, sub])
+    return f, hips, rot
 
 
 # ---------------------------------------------------------------------------- caching

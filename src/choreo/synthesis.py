@@ -1598,7 +1598,8 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     ``cycle_ordering`` (:func:`~choreo.eventgraph.order_cycles`), ``pruning``
     (static pruning + the per-cycle re-pruning), ``motion_selection`` (sampling, trees),
     ``motion_editing`` (:func:`choreo.editing.edit`), plus ``pseudo_nodes`` (planning them, with a
-    first cascade for the event durations), ``cascade``, ``assembly`` and ``total`` (wall clock).
+    first cascade for the event durations), ``cascade``, ``assembly`` (with, once per database
+    object, the tables of :func:`choreo.graph.prepare_assembly`) and ``total`` (wall clock).
     ``workers > 1`` shares the candidates among that many forked processes (POSIX; elsewhere
     one); every candidate draws from its own child of the seed, so the result is the same for
     any number of workers, and the per-candidate rows of ``timing`` (selection, assembly,
