@@ -1,0 +1,132 @@
+"""Interpenetration check (choreo.editing.find_interpenetrations): the pruned fast path against a
+plain reference that resamples every frame and measures every capsule pair of every frame.
+
+Bodies are made by hand: canonical T-poses with jittered joints (so that capsules point every
+way), walking through and past each other on warped clocks that start at different times.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from choreo import editing
+from choreo.editing import CAPSULES, EditConfig, Penetration, find_interpenetrations, resample_warped
+from choreo.retarget import CANONICAL
+
+FPS = 30.0
+REST = CANONICAL.rest_positions() + np.array([0.0, 0.95, 0.0])
+
+
+def reference_interpenetrations(positions, times, config: EditConfig) -> list[Penetration]:
+    """Every clock frame of every pair, every capsule pair: depth = max(r_a + r_b - distance)."""
+    caps = config.capsules
+    a = np.array([CANONICAL.index(c[0]) for c in caps])
+    b = np.array([CANONICAL.index(c[1]) for c in caps])
+    rad = np.array([c[2] for c in caps])
+    sampled = {}
+    for n, (pos, t) in enumerate(zip(positions, times)):
+        if pos is not None:
+            clock, p = resample_warped(pos, t, config.fps)
+            sampled[n] = (np.rint(clock * config.fps).astype(int), p)
+    out = []
+    keys = sorted(sampled)
+    for x, i in enumerate(keys):
+        for j in keys[x + 1:]:
+            (fi, pi), (fj, pj) = sampled[i], sampled[j]
+            for f in sorted(set(fi.tolist()) & set(fj.tolist())):
+                qi, qj = pi[f - fi[0]], pj[f - fj[0]]
+                dist = editing._segment_distance(qi[a][:, None], qi[b][:, None], qj[a][None], qj[b][None])
+                depth = float((rad[:, None] + rad[None, :] - dist).max())
+                if depth > config.penetration_tolerance:
+                    out.append(Penetration(float(f / config.fps), i, j, depth))
+    return sorted(out)
+
+
+def crowd(seed: int, n: int = 4, frames: int = 90):
+    """``n`` jittered figures crossing a 2 m square, each on its own warped clock."""
+    rng = np.random.default_rng(seed)
+    positions, times = [], []
+    for c in range(n):
+        start, end = rng.uniform(-1.0, 1.0, 2), rng.uniform(-1.0, 1.0, 2)
+        w = np.linspace(0.0, 1.0, frames)[:, None]
+        xz = start * (1 - w) + end * w
+        heading = rng.uniform(-np.pi, np.pi) + np.linspace(0.0, rng.uniform(-2, 2), frames)
+        local = REST[None] + rng.normal(0.0, 0.08, (frames, len(CANONICAL), 3)).cumsum(0) / np.sqrt(frames)
+        rot = np.exp(1j * heading)[:, None] * (local[..., 2] + 1j * local[..., 0])
+        pos = local.copy()
+        pos[..., 0] = rot.imag + xz[:, 0:1]
+        pos[..., 2] = rot.real + xz[:, 1:2]
+        steps = rng.uniform(0.5, 2.0, frames - 1) / FPS
+        t = rng.uniform(0.0, 0.5) + np.concatenate([[0.0], np.cumsum(steps)])
+        positions.append(pos)
+        times.append(t)
+    return positions, times
+
+
+@pytest.mark.parametrize("tolerance", [0.0, 0.01, 0.1])  # 0.1: boxes of the 0.03 m toes shrink
+@pytest.mark.parametrize("seed", range(4))
+def test_pruned_check_finds_what_every_capsule_pair_finds(seed, tolerance):
+    positions, times = crowd(seed)
+    config = EditConfig(penetration_tolerance=tolerance)
+    fast = find_interpenetrations(positions, times, config)
+    slow = reference_interpenetrations(positions, times, config)
+    assert len(slow) > 20  # the figures do collide
+    assert [(p.time, p.i, p.j) for p in fast] == [(p.time, p.i, p.j) for p in slow]
+    np.testing.assert_allclose([p.depth for p in fast], [p.depth for p in slow], rtol=0, atol=1e-12)
+
+
+def test_tracks_without_positions_or_overlap_in_time_are_skipped():
+    positions, times = crowd(5, n=3)
+    positions[1] = None
+    times[2] = times[2] + 100.0  # never on the clock together with the others
+    config = EditConfig()
+    assert find_interpenetrations(positions, times, config) == reference_interpenetrations(positions, times, config)
+    assert find_interpenetrations([positions[0]], [times[0]], config) == []
+
+
+def test_clock_plan_resamples_exactly_like_resample_warped():
+    rng = np.random.default_rng(3)
+    for frames in (1, 2, 17, 200):
+        t = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rng.uniform(0.2, 3.0, frames - 1) / FPS)])
+        v = rng.normal(size=(frames, 5, 3))
+        clock, want = resample_warped(v, t, FPS)
+        got_frames, idx, w = editing._clock_plan(t, FPS)
+        np.testing.assert_array_equal(got_frames, np.rint(clock * FPS).astype(int))
+        m = np.arange(len(got_frames))
+        np.testing.assert_array_equal(editing._resampled(v, idx, w, m), want)  # bit for bit
+        np.testing.assert_array_equal(editing._resampled(v, idx, w, m[::3]), want[::3])
+
+
+def test_capsule_boxes_meet_for_an_overlap_just_beyond_the_tolerance():
+    # segments in parallel planes a distance `gap` apart, touching the line across them at their
+    # first points: their distance is `gap`, a hair under r_1 + r_2 - tol; the second box grows
+    # by 0.02 - 0.025 < 0, and the boxes still meet (along the axes and diagonally)
+    rad, tol = np.array([0.05, 0.02]), 0.05
+    gap = rad.sum() - tol - 1e-12
+    for axis in ([1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.0, 0.8]):
+        u = np.array(axis)
+        p, q = np.zeros(3), gap * u
+        p2, q2 = p + np.cross(u, [0.3, 0.5, 0.1]), q - np.cross(u, [0.2, -0.4, 0.7])
+        assert editing._segment_distance(p, p2, q, q2) == pytest.approx(gap, abs=1e-15)
+        lo1, hi1, blo1, bhi1 = editing._capsule_boxes(p[:, None, None], p2[:, None, None], rad[:1], tol)  # (3, 1, 1)
+        lo2, hi2, blo2, bhi2 = editing._capsule_boxes(q[:, None, None], q2[:, None, None], rad[1:], tol)
+        assert editing._boxes_meet(lo1, hi1, lo2, hi2).all() and editing._boxes_meet(blo1, bhi1, blo2, bhi2).all()
+        fr, k1, k2 = editing._capsule_pairs(tuple(np.concatenate(x, axis=1) for x in zip(
+            (lo1, hi1, blo1, bhi1), (lo2, hi2, blo2, bhi2))), np.array([0]), np.array([1]))
+        assert (fr.tolist(), k1.tolist(), k2.tolist()) == ([0], [0], [1])
+
+
+def test_segment_distance_of_crossing_parallel_and_degenerate_segments():
+    d = editing._segment_distance
+    assert d(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0, -1.0, 2]), np.array([0, 1.0, 2])) == 2.0
+    parallel = d(np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([3.0, 1, 0]), np.array([5.0, 1, 0]))
+    assert parallel == pytest.approx(np.hypot(2, 1))
+    assert d(np.zeros(3), np.zeros(3), np.array([1.0, 1, 0]), np.array([1.0, -1, 0])) == 1.0  # a point
+    rng = np.random.default_rng(0)
+    p1, q1, p2, q2 = rng.normal(size=(4, 50, 3))
+    s = np.linspace(0, 1, 201)
+    dense = np.linalg.norm((p1[:, None, None] + (q1 - p1)[:, None, None] * s[:, None, None])
+                           - (p2[:, None, None] + (q2 - p2)[:, None, None] * s[None, :, None]), axis=-1).min(axis=(1, 2))
+    got = d(p1, q1, p2, q2)
+    assert np.all(got <= dense + 1e-12) and np.all(dense - got < 2e-2)  # dense: a 1/200 grid on both

@@ -1,0 +1,156 @@
+"""Motion selection per cycle (choreo.synthesis._sample_cycle) against a plain reference.
+
+The reference below is the sampler written straightforwardly: each step's CSR recomputed from
+the current masks, every path gathered from the whole transition table's packs, every node
+row gathered on its own, the winner's closure composed with numpy scalars.  The fast sampler
+must consume the same random numbers and make the same choices, sample for sample: on real
+scenes, select_motions gives the same Selection with either.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+from choreo import synthesis as syn
+from choreo.synthesis import SynthesisConfig, pruned_cascade, select_motions
+
+from test_synthesis import SCENES, _scene
+
+
+def reference_walk_closure(cascade, walk, choice, path, config):
+    Rr, Rp, dt = 1.0 + 0j, 0j, 0.0
+    for st in walk.steps:
+        r, p, d = syn._step_transform(cascade, st.edge, st.forward, int(choice[st.node_from]),
+                                      int(choice[st.node_to]), int(path[st.edge]))
+        Rp = Rp + Rr * p
+        Rr = Rr * r
+        dt = dt + d
+    return np.array([float(syn._score(config, Rr, Rp, dt)), abs(Rp), abs(np.angle(Rr)), abs(dt)])
+
+
+def reference_entries(cascade, x, y, e, forward, masks):
+    """CSR of constraint(x, y) & masks[y]: row starts, row lengths, columns, and per entry the
+    first path and number of paths of edge e between the two candidates' clips."""
+    indptr, indices = syn._csr(cascade.constraint(x, y) & masks[y][None, :])
+    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    ka, kb = (rows, indices) if forward else (indices, rows)
+    ci = cascade.f_clip[cascade.edge_from_base[e] + ka]
+    cj = cascade.f_clip[cascade.edge_to_base[e] + kb]
+    lo = cascade.pair_ptr[ci * cascade.n_clips + cj]
+    return indptr[:-1], np.diff(indptr), indices, lo, cascade.pair_ptr[ci * cascade.n_clips + cj + 1] - lo
+
+
+def reference_sample_cycle(cascade, ci, choice, path, masks, rng, N, config, timing):
+    cyc = cascade.order.cycles[ci]
+    steps = cyc.walk.steps
+    free_edges = set(cyc.free_edges)
+    first, node_rows = syn._cycle_tables(cascade, ci)
+    k, valid, chosen_p = {}, None, {}
+    start = cyc.walk.start
+    drawn = [y for y in (st.node_to for st in steps) if choice[y] < 0 and y != start]
+    u = iter(rng.random((len(drawn) + len(free_edges), N)))
+    if choice[start] >= 0:
+        k[start] = int(choice[start])
+    else:
+        alive = np.flatnonzero(masks[start])
+        k[start] = alive[rng.integers(0, len(alive), size=N)]
+    ks = k[start]
+    Rr = np.broadcast_to(first[0][ks], (N,)).astype(np.complex64)
+    Rp = np.broadcast_to(first[1][ks], (N,)).astype(np.complex64)
+    Rt = np.broadcast_to(first[2][ks], (N,)).astype(np.float32)
+    for i, st in enumerate(steps):
+        x, y, e = st.node_from, st.node_to, st.edge
+        free_e = e in free_edges
+        if y not in k and choice[y] < 0:
+            row_lo, row_cnt, indices, lo_e, cnt_e = reference_entries(cascade, x, y, e, st.forward, masks)
+            if len(indices) == 0:
+                raise syn._Failed(ci)
+            entry = np.take(row_lo, k[x]) + (next(u) * np.take(row_cnt, k[x])).astype(np.int64)
+            k[y] = indices[entry]
+            if free_e:
+                chosen_p[e] = lo_e[entry] + (next(u) * cnt_e[entry]).astype(np.int64)
+        else:
+            k.setdefault(y, int(choice[y]))
+            if free_e:
+                ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
+                p, ok = syn._path_of(cascade, e, ka, kb, next(u))
+                valid = ok if valid is None else valid & ok
+                chosen_p[e] = p
+        if not free_e:
+            chosen_p[e] = int(path[e])
+        P = np.take(cascade.pack_path if st.forward else cascade.pack_path_inv, chosen_p[e], axis=0, mode="clip")
+        Rp += Rr * P[..., 1]
+        Rr *= P[..., 0]
+        Rt += P[..., 2].real
+        nr, npp, nt = node_rows[i]
+        Rp += Rr * np.take(npp, k[y])
+        Rr *= np.take(nr, k[y])
+        Rt += np.take(nt, k[y])
+    xi = syn._score(config, Rr, Rp, Rt)
+    n_valid = N
+    if valid is not None:
+        xi = np.where(valid, xi, np.inf)
+        n_valid = int(valid.sum())
+    if n_valid == 0:
+        raise syn._Failed(ci)
+    best = int(np.argmin(xi))
+    for n, v in k.items():
+        choice[n] = int(v if np.ndim(v) == 0 else v[best])
+    for e in cyc.free_edges:
+        v = chosen_p[e]
+        path[e] = int(v if np.ndim(v) == 0 else v[best])
+    return reference_walk_closure(cascade, cyc.walk, choice, path, config), n_valid
+
+
+@pytest.mark.parametrize("name", ["three_people", "three_playable", "tournament"])
+def test_sampler_makes_the_reference_choices(real_database, monkeypatch, name):
+    db, _, paths = real_database
+    config = SynthesisConfig()
+    _, cas = pruned_cascade(_scene(real_database, SCENES[name]), db, paths, config)
+    fm = {key: v.astype(np.float32) for key, v in cas.constraints.items()}
+    runs = defaultdict(list)
+    for label, sampler in (("fast", syn._sample_cycle), ("reference", reference_sample_cycle)):
+        monkeypatch.setattr(syn, "_sample_cycle", sampler)
+        for seed in range(6):
+            rng = np.random.default_rng(np.random.SeedSequence([seed, 99]))
+            runs[label].append((select_motions(cas, rng, config, fm=fm), rng.random()))
+    for (a, ra), (b, rb) in zip(runs["fast"], runs["reference"]):
+        np.testing.assert_array_equal(a.node_choice, b.node_choice)
+        np.testing.assert_array_equal(a.path, b.path)
+        np.testing.assert_array_equal(a.closure, b.closure)  # bit for bit, also the double-precision closure
+        np.testing.assert_array_equal(a.valid, b.valid)
+        assert a.attempts == b.attempts and ra == rb  # and the same random numbers consumed
+
+
+def test_step_entries_are_the_csr_of_the_current_masks(real_database):
+    db, _, paths = real_database
+    _, cas = pruned_cascade(_scene(real_database, SCENES["three_people"]), db, paths, SynthesisConfig())
+    rng = np.random.default_rng(0)
+    for ci, cyc in enumerate(cas.order.cycles):
+        for i, st in enumerate(cyc.walk.steps):
+            x, y = st.node_from, st.node_to
+            narrowed = list(cas.masks)
+            narrowed[y] = cas.masks[y] & (rng.random(len(cas.masks[y])) < 0.6)
+            for masks in (list(cas.masks), narrowed):
+                row_lo, row_cnt, indices, lo, cnt = reference_entries(cas, x, y, st.edge, st.forward, masks)
+                rows, entries, elo = syn._step_within(cas, ci, i, masks, np.flatnonzero(cas.masks[x]))
+                for kx in np.flatnonzero(cas.masks[x]):
+                    want = slice(row_lo[kx], row_lo[kx] + row_cnt[kx])
+                    got = slice(int(rows["lo"][kx]), int(rows["lo"][kx] + rows["cnt"][kx]))
+                    np.testing.assert_array_equal(entries["k"][got], indices[want])
+                    np.testing.assert_array_equal(entries["cnt"][got], cnt[want])
+                    np.testing.assert_array_equal(elo[got], lo[want])
+                    _, one, one_lo = syn._step_within(cas, ci, i, masks, int(kx))  # a decided x: its row
+                    np.testing.assert_array_equal(one, entries[got])
+                    np.testing.assert_array_equal(one_lo, lo[want])
+                # each entry's paths in the edge's compact rows are the table's
+                er = syn._edge_rows(cas, st.edge, st.forward)
+                pack = cas.pack_path if st.forward else cas.pack_path_inv
+                pick = rng.integers(0, len(entries), 50)
+                off = (rng.random(50) * entries["cnt"][pick]).astype(np.int64)
+                np.testing.assert_array_equal(er.rows["r"][entries["clo"][pick] + off], pack[elo[pick] + off, 0])
+                np.testing.assert_array_equal(er.rows["p"][entries["clo"][pick] + off], pack[elo[pick] + off, 1])
+                np.testing.assert_array_equal(er.rows["t"][entries["clo"][pick] + off], pack[elo[pick] + off, 2].real)
