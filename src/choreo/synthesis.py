@@ -63,11 +63,14 @@ uniform entry of the constraint's CSR row, which arc consistency keeps non-empty
 edges get a uniformly chosen path of their clip pair; only a step onto an already decided node
 can find no path (that sample scores ``inf``).  Per cycle the walk is precomputed as
 ``leave_0 o P_1 o node_1 o ... o P_L o node_L`` (``node_i = arrive o leave`` at the i-th node,
-per candidate), so a step costs two gathers -- a node row and a path row -- composed over all
-samples at once as complex64 arrays; the best ``xi`` wins (first index on ties) and its
-closure is recomputed in double precision.  A cycle with no valid sample restarts the candidate
-(:attr:`SynthesisConfig.max_attempts`).  Edges on no cycle (trees) and nodes on no cycle are then
-chosen freely (conditioned on a decided neighbour), and nodes are placed along
+per candidate), so a step costs two gathers of 32-byte records -- a CSR entry of the step that
+carries the drawn node's row, and a path row from the edge's own copy of the paths its alive
+clip pairs can use -- composed over all samples at once as complex64 arrays; the best ``xi``
+wins (first index on ties) and its closure is recomputed in double precision.  (The path
+gathers are random reads from tables of 1-6 MB an edge: with the random numbers themselves,
+what a cycle of 10,000 samples mostly waits for.)  A cycle with no valid sample restarts the
+candidate (:attr:`SynthesisConfig.max_attempts`).  Edges on no cycle (trees) and nodes on no
+cycle are then chosen freely (conditioned on a decided neighbour), and nodes are placed along
 :meth:`~choreo.eventgraph.CycleOrder.placement` from a root at the world origin, time 0.
 
 Pseudo and bridge nodes (paper §4)
@@ -138,6 +141,7 @@ __all__ = [
 
 FORMAT_VERSION = 1
 _EDGE_TABLE_MAX = 4_000_000  # candidate pairs of one edge up to which its path ranges are tabulated
+_PAIR_TABLE_MAX = 1 << 18  # candidate pairs of one edge up to which the sampler tabulates their clip pairs (8 MB)
 
 #: ``progress(done, total, label)``, called as generation advances; the CLI draws a bar.
 Progress = Callable[[int, int, str], None]
@@ -337,15 +341,13 @@ class Cascade:
         return {}
 
     @cached_property
-    def _entry_cache(self) -> dict[tuple[int, int, int], tuple]:
+    def _sampler_cache(self) -> dict[tuple, Any]:
+        """The sampler's tables per edge, cycle and walk step (:func:`_edge_rows`, :func:`_node_rows`,
+        :func:`_step_table`), built on first use."""
         return {}
 
     @cached_property
     def _cycle_cache(self) -> dict[int, tuple]:
-        return {}
-
-    @cached_property
-    def _sampler_cache(self) -> dict[tuple, Any]:
         return {}
 
     def csr(self, x: int, y: int, masks: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -965,6 +967,23 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     return out
 
 
+def _pairs_of(cascade: Cascade, e: int, forward: bool, ka, kb) -> np.ndarray:
+    """The :data:`_PAIR` records of edge ``e`` (:func:`_edge_rows`) for alive candidates ``ka`` of
+    its earlier node and ``kb`` of its later node (ints or arrays).  Where the two nodes have at
+    most :data:`_PAIR_TABLE_MAX` candidate pairs, through one table of them all (cached)."""
+    er = _edge_rows(cascade, e, forward)
+    key = ("pairs", e, forward)
+    cache = cascade._sampler_cache
+    if key not in cache:
+        Ka, Kb = len(er.ia), len(er.ib)
+        cache[key] = (None if Ka * Kb > _PAIR_TABLE_MAX else
+                      np.take(er.pairs, (er.ia[:, None] * er.nb + er.ib[None, :]).reshape(-1), mode="clip"))
+    flat = cache[key]
+    if flat is None:
+        return np.take(er.pairs, np.take(er.ia, ka) * er.nb + np.take(er.ib, kb), mode="clip")
+    return np.take(flat, ka * len(er.ib) + kb)
+
+
 def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
     """The per-node tables of :func:`_cycle_tables` (``node_i``, ``i = 1 .. L``) of cycle ``ci``
     as :data:`_XFORM` records (cached)."""
@@ -1075,9 +1094,10 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     chosen_p: dict[int, tuple[Any, np.ndarray | None, np.ndarray]] = {}
     take = np.take
     ks = k[start]
-    Rr = np.broadcast_to(take(first[0], ks), (N,)).astype(np.complex64)
-    Rp = np.broadcast_to(take(first[1], ks), (N,)).astype(np.complex64)
-    Rt = np.broadcast_to(take(first[2], ks), (N,)).astype(np.float32)
+    if np.ndim(ks):
+        Rr, Rp, Rt = take(first[0], ks), take(first[1], ks), take(first[2], ks)  # new arrays
+    else:
+        Rr, Rp, Rt = (np.full(N, f[ks], f.dtype) for f in first)
     tmp = np.empty(N, np.complex64)
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
@@ -1106,7 +1126,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             if free_e:
                 er = _edge_rows(cascade, e, st.forward)
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
-                pr = take(er.pairs, take(er.ia, ka) * er.nb + take(er.ib, kb), mode="clip")
+                pr = _pairs_of(cascade, e, st.forward, ka, kb)
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
                 j = (next(u) * pr["cnt"]).astype(np.int64)
                 ok = pr["cnt"] > 0
