@@ -957,12 +957,14 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     pairs["clo"] = np.cumsum(cnt) - cnt
     src = cascade.pack_path if forward else cascade.pack_path_inv
     total = int(cnt.sum())
-    glob = np.repeat(lo - pairs["clo"], cnt) + np.arange(total)
-    rows = np.zeros(total + 1, _XFORM)
-    rows["r"][:total] = src[glob, 0]
-    rows["p"][:total] = src[glob, 1]
-    rows["t"][:total] = src[glob, 2].real
-    out = _EdgeRows(rows, pairs, ia, ib, len(ub))
+    rows = np.zeros((total + 1, 4), np.complex64)  # [r, p, t + 0j, 0]: an _XFORM record per row
+    # copy runs of pairs whose paths follow one another in the table (clips numbered in a row)
+    cut = np.flatnonzero(lo[1:] != lo[:-1] + cnt[:-1]) + 1
+    for a, b in zip(np.r_[0, cut], np.r_[cut, len(lo)]):
+        n = int(lo[b - 1] + cnt[b - 1] - lo[a])
+        c0, s0 = int(pairs["clo"][a]), int(lo[a])
+        rows[c0:c0 + n, :3] = src[s0:s0 + n]
+    out = _EdgeRows(rows.view(_XFORM).reshape(-1), pairs, ia, ib, len(ub))
     cache[key] = out
     return out
 
@@ -1018,8 +1020,8 @@ def _step_table(cascade: Cascade, ci: int, i: int) -> tuple[np.ndarray, np.ndarr
     kx = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
     ka, kb = (kx, indices) if st.forward else (indices, kx)
     er = _edge_rows(cascade, st.edge, st.forward)
-    pair = er.pairs[er.ia[ka] * er.nb + er.ib[kb]]
-    node = _node_rows(cascade, ci)[i][indices]
+    pair = np.take(er.pairs, er.ia[ka] * er.nb + er.ib[kb])
+    node = np.take(_node_rows(cascade, ci)[i], indices)
     entries = np.zeros(len(indices), _ENTRY)
     entries["k"], entries["cnt"], entries["clo"] = indices, pair["cnt"], pair["clo"]
     entries["r"], entries["p"], entries["t"] = node["r"], node["p"], node["t"]
