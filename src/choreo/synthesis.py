@@ -960,7 +960,7 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     rows = np.zeros((total + 1, 4), np.complex64)  # [r, p, t + 0j, 0]: an _XFORM record per row
     # copy runs of pairs whose paths follow one another in the table (clips numbered in a row)
     cut = np.flatnonzero(lo[1:] != lo[:-1] + cnt[:-1]) + 1
-    for a, b in zip(np.r_[0, cut], np.r_[cut, len(lo)]):
+    for a, b in zip(np.r_[0, cut], np.r_[cut, len(lo)]) if total else ():
         n = int(lo[b - 1] + cnt[b - 1] - lo[a])
         c0, s0 = int(pairs["clo"][a]), int(lo[a])
         rows[c0:c0 + n, :3] = src[s0:s0 + n]
