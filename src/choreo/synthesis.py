@@ -1101,6 +1101,10 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     else:
         Rr, Rp, Rt = (np.full(N, f[ks], f.dtype) for f in first)
     tmp = np.empty(N, np.complex64)
+
+    def floor(u, cnt) -> np.ndarray:  # (u * cnt).astype(int64) in one pass: the same truncation
+        return np.multiply(u, cnt, out=np.empty(N, np.int64), casting="unsafe")
+
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
         free_e = e in free_edges
@@ -1111,14 +1115,15 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 raise _Failed(ci)
             # rows of alive candidates are never empty (arc consistency), so every draw is valid
             if rows is None:
-                idx = (next(u) * len(entries)).astype(np.int64)
+                idx = floor(next(u), len(entries))
             else:
                 r = take(rows, k[x], mode="clip")
-                idx = r["lo"] + (next(u) * r["cnt"]).astype(np.int64)
+                idx = floor(next(u), r["cnt"])
+                idx += r["lo"]
             nd = take(entries, idx, mode="clip")
             k[y] = nd["k"]
             if free_e:
-                j = (next(u) * nd["cnt"]).astype(np.int64)
+                j = floor(next(u), nd["cnt"])
                 chosen_p[e] = (lo, idx, j)
                 G = take(_edge_rows(cascade, e, st.forward).rows, nd["clo"] + j, mode="clip")
         else:
@@ -1130,7 +1135,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
                 pr = _pairs_of(cascade, e, st.forward, ka, kb)
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
-                j = (next(u) * pr["cnt"]).astype(np.int64)
+                j = floor(next(u), pr["cnt"])
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
                 chosen_p[e] = (pr["lo"], None, j)
