@@ -1149,7 +1149,7 @@ def _capsule_growth(rad: np.ndarray, tol: float) -> np.ndarray:
     return rad - 0.5 * tol + _BOX_SLACK
 
 
-def _capsule_boxes(A: np.ndarray, B: np.ndarray, rad: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+def _capsule_boxes(A: np.ndarray, B: np.ndarray, rad: np.ndarray, tol: float) -> tuple[np.ndarray, ...]:
     """Axis-aligned boxes that prune the interpenetration test.  Capsule ``c`` at frame ``f`` is the
     segment from ``A[:, f, c]`` to ``B[:, f, c]`` (``(3, F, C)``, x y z first) swept by ``rad[c]``.
 
