@@ -63,11 +63,14 @@ uniform entry of the constraint's CSR row, which arc consistency keeps non-empty
 edges get a uniformly chosen path of their clip pair; only a step onto an already decided node
 can find no path (that sample scores ``inf``).  Per cycle the walk is precomputed as
 ``leave_0 o P_1 o node_1 o ... o P_L o node_L`` (``node_i = arrive o leave`` at the i-th node,
-per candidate), so a step costs two gathers -- a node row and a path row -- composed over all
-samples at once as complex64 arrays; the best ``xi`` wins (first index on ties) and its
-closure is recomputed in double precision.  A cycle with no valid sample restarts the candidate
-(:attr:`SynthesisConfig.max_attempts`).  Edges on no cycle (trees) and nodes on no cycle are then
-chosen freely (conditioned on a decided neighbour), and nodes are placed along
+per candidate), so a step costs two gathers of 32-byte records -- a CSR entry of the step that
+carries the drawn node's row, and a path row from the edge's own copy of the paths its alive
+clip pairs can use -- composed over all samples at once as complex64 arrays; the best ``xi``
+wins (first index on ties) and its closure is recomputed in double precision.  (The path
+gathers are random reads from tables of 1-6 MB an edge: with the random numbers themselves,
+what a cycle of 10,000 samples mostly waits for.)  A cycle with no valid sample restarts the
+candidate (:attr:`SynthesisConfig.max_attempts`).  Edges on no cycle (trees) and nodes on no
+cycle are then chosen freely (conditioned on a decided neighbour), and nodes are placed along
 :meth:`~choreo.eventgraph.CycleOrder.placement` from a root at the world origin, time 0.
 
 Pseudo and bridge nodes (paper §4)
@@ -139,6 +142,7 @@ __all__ = [
 
 FORMAT_VERSION = 1
 _EDGE_TABLE_MAX = 4_000_000  # candidate pairs of one edge up to which its path ranges are tabulated
+_PAIR_TABLE_MAX = 1 << 18  # candidate pairs of one edge up to which the sampler tabulates their clip pairs (8 MB)
 
 #: ``progress(done, total, label)``, called as generation advances; the CLI draws a bar.
 Progress = Callable[[int, int, str], None]
@@ -338,15 +342,13 @@ class Cascade:
         return {}
 
     @cached_property
-    def _entry_cache(self) -> dict[tuple[int, int, int], tuple]:
+    def _sampler_cache(self) -> dict[tuple, Any]:
+        """The sampler's tables per edge, cycle and walk step (:func:`_edge_rows`, :func:`_node_rows`,
+        :func:`_step_table`), built on first use."""
         return {}
 
     @cached_property
     def _cycle_cache(self) -> dict[int, tuple]:
-        return {}
-
-    @cached_property
-    def _sampler_cache(self) -> dict[tuple, Any]:
         return {}
 
     def csr(self, x: int, y: int, masks: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -978,14 +980,33 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     pairs["clo"] = np.cumsum(cnt) - cnt
     src = cascade.pack_path if forward else cascade.pack_path_inv
     total = int(cnt.sum())
-    glob = np.repeat(lo - pairs["clo"], cnt) + np.arange(total)
-    rows = np.zeros(total + 1, _XFORM)
-    rows["r"][:total] = src[glob, 0]
-    rows["p"][:total] = src[glob, 1]
-    rows["t"][:total] = src[glob, 2].real
-    out = _EdgeRows(rows, pairs, ia, ib, len(ub))
+    rows = np.zeros((total + 1, 4), np.complex64)  # [r, p, t + 0j, 0]: an _XFORM record per row
+    # copy runs of pairs whose paths follow one another in the table (clips numbered in a row)
+    cut = np.flatnonzero(lo[1:] != lo[:-1] + cnt[:-1]) + 1
+    for a, b in zip(np.r_[0, cut], np.r_[cut, len(lo)]) if total else ():
+        n = int(lo[b - 1] + cnt[b - 1] - lo[a])
+        c0, s0 = int(pairs["clo"][a]), int(lo[a])
+        rows[c0:c0 + n, :3] = src[s0:s0 + n]
+    out = _EdgeRows(rows.view(_XFORM).reshape(-1), pairs, ia, ib, len(ub))
     cache[key] = out
     return out
+
+
+def _pairs_of(cascade: Cascade, e: int, forward: bool, ka, kb) -> np.ndarray:
+    """The :data:`_PAIR` records of edge ``e`` (:func:`_edge_rows`) for alive candidates ``ka`` of
+    its earlier node and ``kb`` of its later node (ints or arrays).  Where the two nodes have at
+    most :data:`_PAIR_TABLE_MAX` candidate pairs, through one table of them all (cached)."""
+    er = _edge_rows(cascade, e, forward)
+    key = ("pairs", e, forward)
+    cache = cascade._sampler_cache
+    if key not in cache:
+        Ka, Kb = len(er.ia), len(er.ib)
+        cache[key] = (None if Ka * Kb > _PAIR_TABLE_MAX else
+                      np.take(er.pairs, (er.ia[:, None] * er.nb + er.ib[None, :]).reshape(-1), mode="clip"))
+    flat = cache[key]
+    if flat is None:
+        return np.take(er.pairs, np.take(er.ia, ka) * er.nb + np.take(er.ib, kb), mode="clip")
+    return np.take(flat, ka * len(er.ib) + kb)
 
 
 def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
@@ -1022,8 +1043,8 @@ def _step_table(cascade: Cascade, ci: int, i: int) -> tuple[np.ndarray, np.ndarr
     kx = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
     ka, kb = (kx, indices) if st.forward else (indices, kx)
     er = _edge_rows(cascade, st.edge, st.forward)
-    pair = er.pairs[er.ia[ka] * er.nb + er.ib[kb]]
-    node = _node_rows(cascade, ci)[i][indices]
+    pair = np.take(er.pairs, er.ia[ka] * er.nb + er.ib[kb])
+    node = np.take(_node_rows(cascade, ci)[i], indices)
     entries = np.zeros(len(indices), _ENTRY)
     entries["k"], entries["cnt"], entries["clo"] = indices, pair["cnt"], pair["clo"]
     entries["r"], entries["p"], entries["t"] = node["r"], node["p"], node["t"]
@@ -1098,10 +1119,15 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     chosen_p: dict[int, tuple[Any, np.ndarray | None, np.ndarray]] = {}
     take = np.take
     ks = k[start]
-    Rr = np.broadcast_to(take(first[0], ks), (N,)).astype(np.complex64)
-    Rp = np.broadcast_to(take(first[1], ks), (N,)).astype(np.complex64)
-    Rt = np.broadcast_to(take(first[2], ks), (N,)).astype(np.float32)
+    if np.ndim(ks):
+        Rr, Rp, Rt = take(first[0], ks), take(first[1], ks), take(first[2], ks)  # new arrays
+    else:
+        Rr, Rp, Rt = (np.full(N, f[ks], f.dtype) for f in first)
     tmp = np.empty(N, np.complex64)
+
+    def floor(u, cnt) -> np.ndarray:  # (u * cnt).astype(int64) in one pass: the same truncation
+        return np.multiply(u, cnt, out=np.empty(N, np.int64), casting="unsafe")
+
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
         free_e = e in free_edges
@@ -1112,14 +1138,15 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 raise _Failed(ci)
             # rows of alive candidates are never empty (arc consistency), so every draw is valid
             if rows is None:
-                idx = (next(u) * len(entries)).astype(np.int64)
+                idx = floor(next(u), len(entries))
             else:
                 r = take(rows, k[x], mode="clip")
-                idx = r["lo"] + (next(u) * r["cnt"]).astype(np.int64)
+                idx = floor(next(u), r["cnt"])
+                idx += r["lo"]
             nd = take(entries, idx, mode="clip")
             k[y] = nd["k"]
             if free_e:
-                j = (next(u) * nd["cnt"]).astype(np.int64)
+                j = floor(next(u), nd["cnt"])
                 chosen_p[e] = (lo, idx, j)
                 G = take(_edge_rows(cascade, e, st.forward).rows, nd["clo"] + j, mode="clip")
         else:
@@ -1129,9 +1156,9 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             if free_e:
                 er = _edge_rows(cascade, e, st.forward)
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
-                pr = take(er.pairs, take(er.ia, ka) * er.nb + take(er.ib, kb), mode="clip")
+                pr = _pairs_of(cascade, e, st.forward, ka, kb)
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
-                j = (next(u) * pr["cnt"]).astype(np.int64)
+                j = floor(next(u), pr["cnt"])
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
                 chosen_p[e] = (pr["lo"], None, j)
