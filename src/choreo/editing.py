@@ -423,52 +423,46 @@ def _scatter(index: np.ndarray, w: np.ndarray, n: int) -> np.ndarray:
     return np.bincount(index, w, n)
 
 
-class _Banded:
-    """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few sparse coupling rows ``U``.
+class _BandFactor:
+    """The banded part of a :class:`_Banded` system, which coupling rows on ``iface`` reuse.
 
-    ``A`` is given by its lower band ``(u + 1, N)`` (:class:`_BandGram` storage) and is
-    block-diagonal over ``segments`` (the tracks: a frame is coupled to its neighbours only);
-    ``U`` (:class:`_Rows`, ``(r, N)``) holds the interaction rows that couple tracks.  The matrix is factorized by
-    block Cholesky with the unknowns the interaction rows touch (the interface ``I``) eliminated
-    last: the rest ``R`` keeps ``A``'s band (LAPACK ``pbtrf`` of ``A`` with the interface rows
-    and columns replaced by the identity), ``W = L_R^-1 A_RI`` takes one triangular solve per
-    interface unknown, within its own segment (so ``W^T W`` is block-diagonal by segment), and
-    the interface's Schur complement ``A_II + (U^T U)_II - W^T W`` is small and dense.  This is
-    Cholesky of the whole matrix in another order, so as stable as that (a Woodbury update of
-    ``A`` is not: ``A`` alone is nearly singular -- the weak anchors -- and its solution cancels
-    against the update).  Raises ``numpy.linalg.LinAlgError`` when the matrix is not positive
-    definite.  (SuperLU on the whole sparse matrix took several times longer here: ~2,600
-    frames, 20-odd interaction rows.)
+    ``A`` (lower band ``(bw + 1, N)``, block-diagonal over ``segments``) with the unknowns
+    ``iface`` (sorted) eliminated last: ``l`` the banded Cholesky factor of ``A_RR`` (``A`` with
+    the interface rows and columns cleared and a unit diagonal there), ``w`` ``= L_R^-1 A_RI``
+    ``(N, k)`` and ``base = A_II - W^T W``.  Raises ``numpy.linalg.LinAlgError`` when ``A_RR`` is
+    not positive definite.
     """
 
-    def __init__(self, ab: np.ndarray, u: _Rows | None, segments: Sequence[tuple[int, int]]) -> None:
+    def __init__(self, ab: np.ndarray, iface: np.ndarray, segments: Sequence[tuple[int, int]]) -> None:
         bw, N = ab.shape[0] - 1, ab.shape[1]
-        iface = np.zeros(0, int) if u is None else np.unique(u.cols)
         self.iface = iface
         k = len(iface)
-        # A's columns at the interface (their band entries); then A_RR in place: interface rows
-        # and columns of the band cleared, unit diagonal
-        a_ri = np.zeros((N, k))
-        m = np.arange(k)
-        for d in range(-bw, bw + 1):
-            nb = iface + d
-            ok = (nb >= 0) & (nb < N)
-            a_ri[nb[ok], m[ok]] = ab[abs(d), np.minimum(nb, iface)[ok]]
-        a_ii = a_ri[iface]
-        a_ri[iface] = 0.0
+        band = ab
         if k:
-            ab = ab.copy()
-            ab[:, iface] = 0.0
-            for d in range(1, bw + 1):
-                ab[d, iface[iface >= d] - d] = 0.0  # A[i, i - d]
-            ab[0, iface] = 1.0
-        self.l, info = dpbtrf(ab, lower=1)
+            band = ab.copy()
+            band[:, iface] = 0.0
+            d = np.arange(1, bw + 1)[:, None]
+            c = iface[None, :] - d
+            ok = c >= 0
+            band[np.broadcast_to(d, c.shape)[ok], c[ok]] = 0.0  # A[i, i - d]
+            band[0, iface] = 1.0
+        self.l, info = dpbtrf(band, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
+        self.w = np.zeros((N, k))
+        self.base = np.zeros((k, k))
         if not k:
             return
-        w = np.zeros((N, k))
-        wtw = np.zeros((k, k))
+        # A's columns at the interface from the band: rows iface + d, |d| <= bw
+        off = np.arange(-bw, bw + 1)[:, None]
+        nb = iface[None, :] + off
+        ok = (nb >= 0) & (nb < N)
+        col = np.broadcast_to(np.arange(k), nb.shape)[ok]
+        vals = ab[np.broadcast_to(np.abs(off), nb.shape)[ok], np.minimum(nb, iface[None, :])[ok]]
+        a_ri = np.zeros((N, k))
+        a_ri[nb[ok], col] = vals
+        a_ii = a_ri[iface]
+        a_ri[iface] = 0.0
         bounds = np.asarray(segments, int).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
         # clusters of interface unknowns within a band of one another (one frame's dofs): W's
@@ -476,33 +470,71 @@ class _Banded:
         new = np.ones(k, bool)
         new[1:] = (np.diff(iface) > bw) | (np.diff(owner) != 0)
         first = np.flatnonzero(new)
+        w = self.w
         for c0, c1 in zip(first, np.append(first[1:], k)):
             b = bounds[owner[c0], 1]
             st = max(bounds[owner[c0], 0], int(iface[c0]) - bw)
             w[st:b, c0:c1], _ = dtbtrs(self.l[:, st:b], a_ri[st:b, c0:c1], uplo="L")
+        wtw = np.zeros((k, k))
         for sg in np.unique(owner):
             cols = np.flatnonzero(owner == sg)
-            a, b = bounds[sg]
-            st = max(a, int(iface[cols[0]]) - bw)
-            wtw[np.ix_(cols, cols)] = w[st:b, cols].T @ w[st:b, cols]
-        self.w = w
-        uu = np.zeros((u.count, k))
-        np.add.at(uu, (u.rows, np.searchsorted(iface, u.cols)), u.vals)
-        self.schur = cho_factor(a_ii + uu.T @ uu - wtw, check_finite=False)
+            c0, c1 = int(cols[0]), int(cols[-1]) + 1  # a segment's interface columns are consecutive
+            st = max(bounds[sg, 0], int(iface[c0]) - bw)
+            ws = w[st:bounds[sg, 1], c0:c1]
+            wtw[c0:c1, c0:c1] = ws.T @ ws
+        self.base = a_ii - wtw
+
+
+class _Banded:
+    """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few sparse coupling rows ``U``.
+
+    ``A`` is given by its lower band ``(u + 1, N)`` (:class:`_BandGram` storage) and is
+    block-diagonal over ``segments`` (the tracks: a frame is coupled to its neighbours only);
+    ``U`` (:class:`_Rows`, ``(r, N)``) holds the interaction rows that couple tracks.  The matrix
+    is factorized by block Cholesky with the unknowns the interaction rows touch (the interface
+    ``I``) eliminated last (:class:`_BandFactor`): the rest ``R`` keeps ``A``'s band (LAPACK
+    ``pbtrf``), ``W = L_R^-1 A_RI`` takes one triangular solve per interface frame, within its
+    own segment (so ``W^T W`` is block-diagonal by segment), and the interface's Schur
+    complement ``A_II + (U^T U)_II - W^T W`` is small and dense.  This is Cholesky of the whole
+    matrix in another order, so as stable as that (a Woodbury update of ``A`` is not: ``A``
+    alone is nearly singular -- the weak anchors -- and its solution cancels against the
+    update).  ``factor``: a :class:`_BandFactor` of this ``A`` whose interface holds every
+    column of ``U`` (then ``ab`` and ``segments`` are not used), so that systems differing
+    only in their coupling rows share the banded work.  Raises ``numpy.linalg.LinAlgError``
+    when the matrix is not positive definite.  (SuperLU on the whole sparse matrix took several
+    times longer here: ~2,600 frames, 20-odd interaction rows.)
+    """
+
+    def __init__(self, ab: np.ndarray | None, u: _Rows | None, segments: Sequence[tuple[int, int]] = (),
+                 factor: _BandFactor | None = None) -> None:
+        cols = np.zeros(0, int) if u is None else u.cols
+        if factor is None:
+            factor = _BandFactor(ab, np.unique(cols), segments)
+        f = self.f = factor
+        if not len(f.iface):
+            return
+        at = np.searchsorted(f.iface, cols)
+        if len(cols) and not np.array_equal(f.iface[np.minimum(at, len(f.iface) - 1)], cols):
+            raise ValueError("_Banded: the factor's interface lacks columns of the coupling rows")
+        uu = np.zeros((u.count if u is not None else 0, len(f.iface)))
+        if u is not None:
+            np.add.at(uu, (u.rows, at), u.vals)
+        self.schur = cho_factor(f.base + uu.T @ uu, check_finite=False)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape."""
+        f = self.f
         b = np.asarray(rhs, dtype=float)
         b2 = b if b.ndim == 2 else b[:, None]
-        if not len(self.iface):
-            x, _ = dpbtrs(self.l, b2, lower=1)
+        if not len(f.iface):
+            x, _ = dpbtrs(f.l, b2, lower=1)
         else:
             b_r = b2.copy()
-            b_r[self.iface] = 0.0
-            y, _ = dtbtrs(self.l, b_r, uplo="L")
-            x_i = cho_solve(self.schur, b2[self.iface] - self.w.T @ y, check_finite=False)
-            x, _ = dtbtrs(self.l, y - self.w @ x_i, uplo="L", trans="T")
-            x[self.iface] = x_i
+            b_r[f.iface] = 0.0
+            y, _ = dtbtrs(f.l, b_r, uplo="L")
+            x_i = cho_solve(self.schur, b2[f.iface] - f.w.T @ y, check_finite=False)
+            x, _ = dtbtrs(f.l, y - f.w @ x_i, uplo="L", trans="T")
+            x[f.iface] = x_i
         return x if b.ndim == 2 else x[:, 0]
 
 
@@ -659,6 +691,7 @@ class _Spatial:
         self._gram_p = _BandGram(np.concatenate([np.column_stack([3 * st + 1, 3 * g]),
                                                  np.column_stack([3 * st + 2, 3 * g])]), 3 * n, 6)
         self._p_solver: _Banded | None = None
+        self._pp_factor: _BandFactor | None = None  # positions-only Gauss-Newton (see _project)
 
     # -- the two linear stages
     def headings(self) -> np.ndarray:
@@ -775,8 +808,11 @@ class _Spatial:
         if not np.any(grad):
             return p
         if "solver" not in cache:
-            cache["solver"] = _Banded(np.hstack([self.q, self.q]), lin.j_c.remap(self._to_p),
-                                      self.layout.segments(2, interleaved=False))
+            if self._pp_factor is None:  # the interaction frames' z and x, whatever the rows' values
+                g = np.unique(np.concatenate([self.con.gi, self.con.gj]))
+                self._pp_factor = _BandFactor(np.hstack([self.q, self.q]), np.concatenate([g, n + g]),
+                                              self.layout.segments(2, interleaved=False))
+            cache["solver"] = _Banded(None, lin.j_c.remap(self._to_p), factor=self._pp_factor)
         d = cache["solver"].solve(-grad)
         return p + d[:n] + 1j * d[n:]
 
