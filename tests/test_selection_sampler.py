@@ -81,7 +81,8 @@ def reference_sample_cycle(cascade, ci, choice, path, masks, rng, N, config, tim
                 chosen_p[e] = p
         if not free_e:
             chosen_p[e] = int(path[e])
-        P = np.take(cascade.pack_path if st.forward else cascade.pack_path_inv, chosen_p[e], axis=0, mode="clip")
+        pe = np.clip(np.asarray(chosen_p[e]), 0, len(cascade.path_steps) - 1)  # like np.take(..., mode="clip")
+        P = cascade.path_rows(pe.reshape(-1), st.forward).reshape(pe.shape + (3,))
         Rp += Rr * P[..., 1]
         Rr *= P[..., 0]
         Rt += P[..., 2].real
@@ -148,9 +149,13 @@ def test_step_entries_are_the_csr_of_the_current_masks(real_database):
                     np.testing.assert_array_equal(one_lo, lo[want])
                 # each entry's paths in the edge's compact rows are the table's
                 er = syn._edge_rows(cas, st.edge, st.forward)
-                pack = cas.pack_path if st.forward else cas.pack_path_inv
                 pick = rng.integers(0, len(entries), 50)
                 off = (rng.random(50) * entries["cnt"][pick]).astype(np.int64)
-                np.testing.assert_array_equal(er.rows["r"][entries["clo"][pick] + off], pack[elo[pick] + off, 0])
-                np.testing.assert_array_equal(er.rows["p"][entries["clo"][pick] + off], pack[elo[pick] + off, 1])
-                np.testing.assert_array_equal(er.rows["t"][entries["clo"][pick] + off], pack[elo[pick] + off, 2].real)
+                g = elo[pick] + off  # global path indices
+                dx, dz, dth = cas.path_transform[g].astype(float).T
+                r, q, t = np.exp(1j * dth), dz + 1j * dx, cas.path_steps[g] / cas.fps  # T = (r, q), duration t
+                if not st.forward:
+                    r, q, t = np.conj(r), -np.conj(r) * q, -t
+                np.testing.assert_allclose(er.rows["r"][entries["clo"][pick] + off], r, atol=1e-6)
+                np.testing.assert_allclose(er.rows["p"][entries["clo"][pick] + off], q, atol=1e-5)
+                np.testing.assert_allclose(er.rows["t"][entries["clo"][pick] + off], t, atol=1e-6)

@@ -310,15 +310,20 @@ class Cascade:
         """``(slots, 3)`` complex ``[E^-1.r, E^-1.p, -e]``: arriving at a node backwards."""
         return _pack(self.f_Einv, -self.f_e)
 
-    @property
-    def pack_path(self) -> np.ndarray:
-        """``(P, 3)`` complex64 ``[T.r, T.p, d]`` of every connecting path."""
-        return self.path_arrays.pack
-
-    @property
-    def pack_path_inv(self) -> np.ndarray:
-        """``(P, 3)`` complex64 ``[T^-1.r, T^-1.p, -d]``."""
-        return self.path_arrays.pack_inv
+    def path_rows(self, idx: np.ndarray, forward: bool) -> np.ndarray:
+        """``(len(idx), 3)`` complex64 ``[T.r, T.p, d]`` of connecting paths ``idx`` (global
+        indices), or ``[T^-1.r, T^-1.p, -d]`` when walked backwards (not ``forward``).  Packed
+        when needed: a scene uses a small part of the table (three_people 2 M of 11 M paths)."""
+        tr = np.asarray(self.path_transform[idx], np.float32)
+        out = np.empty((len(idx), 3), np.complex64)
+        out[:, 0] = np.exp(1j * tr[:, 2])
+        out[:, 1] = tr[:, 1] + 1j * tr[:, 0]
+        out[:, 2] = np.asarray(self.path_steps[idx], np.float32) / np.float32(self.fps)
+        if not forward:
+            out[:, 0] = np.conj(out[:, 0])
+            out[:, 1] *= -out[:, 0]
+            out[:, 2] *= -1
+        return out
 
     @cached_property
     def _edge_tables(self) -> dict[int, tuple[np.ndarray, np.ndarray, int] | None]:
@@ -579,16 +584,13 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
     pa = _path_arrays(paths)
     counts = pa.counts
     cons: dict[tuple[int, int], np.ndarray] = {}
-    used = []
     for e in range(E_):
         a, b = int(graph.edge_from[e]), int(graph.edge_to[e])
         ca = nodes[a].clips[:, qa[e]]
         cb = nodes[b].clips[:, qb[e]]
         M = counts[ca[:, None], cb[None, :]] > 0
-        used.append((ca[:, None] * len(counts) + cb[None, :])[M])
         key, Mk = ((a, b), M) if a < b else ((b, a), M.T)
         cons[key] = cons[key] & Mk if key in cons else Mk
-    _fill_paths(pa, paths, np.concatenate(used) if used else np.zeros(0, np.int64))
     masks = tuple(np.ones(nd.K, bool) for nd in nodes)
     return Cascade(scene, graph, order, nodes, float(fps), int(paths.n_clips), base, f_clip, f_S, gr.inverse(f_S),
                    f_E, gr.inverse(f_E), f_s, f_e, qa, qb, fb, tb, pa.pair_ptr, paths.transform, paths.steps,
@@ -596,17 +598,11 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
 
 
 class _PathArrays(NamedTuple):
-    """A transition table's paths as the sampler wants them.
-
-    ``pack`` and ``pack_inv`` are filled per clip pair when a cascade first needs that pair's
-    paths (:func:`_fill_paths`, ``filled (C*C,)``): a scene uses a small part of the table, and
-    packing all of it (11 M paths) took 1.6 s per process."""
+    """A transition table's pair index as the cascade wants it (computed once per table; the
+    paths themselves are packed per edge when needed, :meth:`Cascade.path_rows`)."""
 
     pair_ptr: np.ndarray  # (C*C+1,) int64
     counts: np.ndarray  # (C, C) int64
-    pack: np.ndarray  # (P, 3) complex64 [T.r, T.p, d]
-    pack_inv: np.ndarray  # (P, 3) complex64 [T^-1.r, T^-1.p, -d]
-    filled: np.ndarray  # (C*C,) bool: pairs whose rows of pack / pack_inv are computed
 
 
 _PATH_ARRAYS: "weakref.WeakKeyDictionary[Any, _PathArrays]" = weakref.WeakKeyDictionary()
@@ -617,36 +613,12 @@ def _path_arrays(paths) -> _PathArrays:
         return _PATH_ARRAYS[paths]
     except (KeyError, TypeError):
         pass
-    P = len(paths.transform)
-    counts = np.asarray(paths.counts, np.int64)
-    pa = _PathArrays(np.asarray(paths.pair_ptr, np.int64), counts, np.zeros((P, 3), np.complex64),
-                     np.zeros((P, 3), np.complex64), np.zeros(counts.size, bool))
+    pa = _PathArrays(np.asarray(paths.pair_ptr, np.int64), np.asarray(paths.counts, np.int64))
     try:
         _PATH_ARRAYS[paths] = pa
     except TypeError:  # not weak-referenceable: no caching
         pass
     return pa
-
-
-def _fill_paths(pa: _PathArrays, paths, pairs: np.ndarray) -> None:
-    """Compute ``pa.pack`` and ``pa.pack_inv`` for the paths of clip pairs ``pairs`` (flat ``a * C + b``)."""
-    need = np.unique(pairs)
-    need = need[~pa.filled[need]]
-    if not len(need):
-        return
-    lo, n = pa.pair_ptr[need], pa.pair_ptr[need + 1] - pa.pair_ptr[need]
-    idx = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(int(n.sum()))  # concatenated ranges lo..lo+n
-    tr = np.asarray(paths.transform[idx], np.float32)
-    block = np.empty((len(idx), 3), np.complex64)
-    block[:, 0] = np.exp(1j * tr[:, 2])
-    block[:, 1] = tr[:, 1] + 1j * tr[:, 0]
-    block[:, 2] = np.asarray(paths.steps[idx], np.float32) / np.float32(paths.fps)
-    pa.pack[idx] = block
-    block[:, 0] = np.conj(block[:, 0])
-    block[:, 1] *= -block[:, 0]
-    block[:, 2] *= -1
-    pa.pack_inv[idx] = block
-    pa.filled[need] = True
 
 
 # =========================================================================== pruning
@@ -946,8 +918,8 @@ class _EdgeRows(NamedTuple):
     Between the distinct clips ``ua`` of the alive candidates (the cascade's own masks) of the
     edge's earlier node and those ``ub`` of its later node; ``pairs`` ``(len(ua) * len(ub),)``
     :data:`_PAIR`, clip pair ``ia * len(ub) + ib``; ``rows`` :data:`_XFORM` holds the pairs' paths
-    (the rows of :attr:`Cascade.pack_path`, or of :attr:`Cascade.pack_path_inv` when walked
-    backwards), pair after pair, plus a zero row at the end.  ``ia``/``ib`` ``(K,)``: each
+    (:meth:`Cascade.path_rows`, inverted when walked backwards), pair after pair, plus a zero
+    row at the end.  ``ia``/``ib`` ``(K,)``: each
     candidate's clip as an index into ``ua``/``ub`` (-1 for candidates pruned away)."""
 
     rows: np.ndarray
@@ -978,15 +950,10 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     cnt = cascade.pair_ptr[pidx + 1] - lo
     pairs["lo"], pairs["cnt"] = lo, cnt
     pairs["clo"] = np.cumsum(cnt) - cnt
-    src = cascade.pack_path if forward else cascade.pack_path_inv
     total = int(cnt.sum())
     rows = np.zeros((total + 1, 4), np.complex64)  # [r, p, t + 0j, 0]: an _XFORM record per row
-    # copy runs of pairs whose paths follow one another in the table (clips numbered in a row)
-    cut = np.flatnonzero(lo[1:] != lo[:-1] + cnt[:-1]) + 1
-    for a, b in zip(np.r_[0, cut], np.r_[cut, len(lo)]) if total else ():
-        n = int(lo[b - 1] + cnt[b - 1] - lo[a])
-        c0, s0 = int(pairs["clo"][a]), int(lo[a])
-        rows[c0:c0 + n, :3] = src[s0:s0 + n]
+    idx = np.repeat(lo - pairs["clo"], cnt) + np.arange(total)  # the pairs' paths, pair after pair
+    rows[:total, :3] = cascade.path_rows(idx, forward)
     out = _EdgeRows(rows.view(_XFORM).reshape(-1), pairs, ia, ib, len(ub))
     cache[key] = out
     return out
@@ -1164,7 +1131,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 chosen_p[e] = (pr["lo"], None, j)
                 G = take(er.rows, pr["clo"] + j, mode="clip")
         if G is None:  # a decided edge: its one path
-            P = (cascade.pack_path if st.forward else cascade.pack_path_inv)[int(path[e])]
+            P = cascade.path_rows(np.array([int(path[e])]), st.forward)[0]
             Gr, Gp, Gt = P[0], P[1], P[2].real
         else:
             Gr, Gp, Gt = G["r"], G["p"], G["t"]
