@@ -1120,11 +1120,8 @@ def resample_warped(
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) != len(v) or len(t) == 0:
         raise ValueError(f"resample_warped: need values (F, ...) and times (F,), got {v.shape} and {t.shape}")
-    if len(t) > 1 and np.any(np.diff(t) <= 0):
-        raise ValueError("resample_warped: times must be strictly increasing")
-    first = int(np.ceil(t[0] * fps - 1e-9))
-    last = int(np.floor(t[-1] * fps + 1e-9))
-    clock = np.arange(first, last + 1) / fps
+    frames, idx, w = _clock_plan(t, fps, "resample_warped")
+    clock = frames / fps
     cols = list(angle_columns)
     if cols:
         v = v.copy()
@@ -1132,8 +1129,6 @@ def resample_warped(
     if len(t) == 1:
         out = np.repeat(v[:1], len(clock), axis=0)
     else:
-        idx = np.clip(np.searchsorted(t, clock, side="right") - 1, 0, len(t) - 2)
-        w = np.clip((clock - t[idx]) / (t[idx + 1] - t[idx]), 0.0, 1.0)
         w = w.reshape((-1,) + (1,) * (v.ndim - 1))
         out = v[idx] * (1.0 - w) + v[idx + 1] * w
     if cols:
@@ -1269,15 +1264,17 @@ def find_interpenetrations(
     return out
 
 
-def _clock_plan(times: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """How :func:`resample_warped` puts a track with frame ``times`` ``(F,)`` on the ``fps`` clock:
+def _clock_plan(times: np.ndarray, fps: float, who: str = "find_interpenetrations"
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How a track with frame ``times`` ``(F,)`` goes on the ``fps`` clock (:func:`resample_warped`):
     ``(clock frame numbers (M,), frame before (M,), weight of the frame after (M,))``; the value at
-    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`_resampled`)."""
+    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`_resampled`).  ``who``
+    names the caller in errors."""
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) == 0:
-        raise ValueError(f"find_interpenetrations: need times (F,) with F >= 1, got {t.shape}")
+        raise ValueError(f"{who}: need times (F,) with F >= 1, got {t.shape}")
     if len(t) > 1 and np.any(np.diff(t) <= 0):
-        raise ValueError("find_interpenetrations: times must be strictly increasing")
+        raise ValueError(f"{who}: times must be strictly increasing")
     first = int(np.ceil(t[0] * fps - 1e-9))
     last = int(np.floor(t[-1] * fps + 1e-9))
     clock = np.arange(first, last + 1) / fps
