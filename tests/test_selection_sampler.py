@@ -94,7 +94,7 @@ def reference_sample_cycle(cascade, ci, choice, path, masks, rng, N, config, tim
     n_valid = N
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
-        n_valid = int(valid.sum())
+        n_valid = int(np.sum(np.broadcast_to(valid, xi.shape)))  # a scalar check (a decided pair) holds for all N
     if n_valid == 0:
         raise syn._Failed(ci)
     best = int(np.argmin(xi))

@@ -1144,7 +1144,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
-        n_valid = int(valid.sum())
+        n_valid = int(np.broadcast_to(valid, xi.shape).sum())  # a decided pair's one check holds for all N
     else:
         n_valid = N
     if n_valid == 0:
