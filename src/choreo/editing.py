@@ -842,6 +842,8 @@ class _Spatial:
         costs = [float(r_w @ r_w + r_c @ r_c)]
         solver = None
         for _ in range(iterations):
+            if lin is None:  # linearized where the last step landed, once another step is due
+                _, _, lin = self.residual(theta, p, True)
             grad = lin.grad
             accepted = converged = False
             for fresh in (False, True):
@@ -874,9 +876,8 @@ class _Spatial:
                     break
             if converged or not accepted:
                 break
-            theta, p = th2, p2
-            r_w, r_c, lin = self.residual(theta, p, True)
-            costs.append(float(r_w @ r_w + r_c @ r_c))
+            theta, p, lin = th2, p2, None
+            costs.append(c2)
             if costs[-2] - costs[-1] <= tol * costs[-2]:
                 break
             if alpha < 1.0 or costs[-2] - costs[-1] < 0.1 * predicted:
