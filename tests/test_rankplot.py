@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from matplotlib.image import imread
@@ -66,3 +68,20 @@ def test_figure_checks_sizes():
         ranking_figure(np.zeros((80, 3)), results)
     with pytest.raises(ValueError, match="candidates"):
         ranking_figure(np.zeros((79, 2)), results)
+
+
+def test_colours_tell_typical_candidates_apart_despite_outliers():
+    # most costs between 1 and 5, a few above 100 (as on real candidate sets): the typical
+    # candidates must not all come out one shade
+    r, results = _ranked()
+    n = len(results[0].plausibility)
+    rng = np.random.default_rng(2)
+    P = rng.uniform(1.0, 5.0, n)
+    P[rng.choice(n, 3, replace=False)] = [150.0, 300.0, 900.0]
+    res = [dataclasses.replace(results[0], plausibility=P)]
+    fig = ranking_figure(mds_embedding(r.distance, seed=1), res)
+    dots = fig.axes[0].collections[0]
+    shade = dots.to_rgba(np.percentile(P, [10, 90]))[:, 0]
+    assert shade[1] - shade[0] > 0.25  # grey levels of the 10th and 90th percentile costs
+    assert "log scale" in fig.axes[-1].get_ylabel()
+

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from threadpoolctl import threadpool_limits
 
@@ -69,8 +70,10 @@ def ranking_figure(embedding: np.ndarray, results: Sequence[RankResult], *, titl
     """Figure 6 layout: one panel per ``results`` entry (typically quality, PageRank, DivRank).
 
     ``embedding (n, 2)`` from :func:`mds_embedding`; each result ranks the same ``n`` candidates.
-    Dots are coloured by the first result's P (cost: dark = low = better); the top-k of each
-    panel is ringed in red and numbered 1..k.  Returns the figure (Agg canvas attached).
+    Dots are coloured by the first result's P (cost: dark = low = better) between its 2nd and
+    98th percentiles, on a log scale when they are more than 10x apart (a few candidates with
+    P > 100 would otherwise leave every typical one black); the top-k of each panel is ringed in
+    red and numbered 1..k.  Returns the figure (Agg canvas attached).
     """
     X = np.asarray(embedding, dtype=float)
     if X.ndim != 2 or X.shape[1] != 2:
@@ -87,10 +90,12 @@ def ranking_figure(embedding: np.ndarray, results: Sequence[RankResult], *, titl
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, k, squeeze=False, sharex=True, sharey=True)[0]
     lo, hi = np.percentile(P, [2, 98]) if P.size > 1 else (float(P.min()), float(P.min()) + 1.0)
+    log = bool(lo > 0 and hi > 10 * lo)
+    norm = LogNorm(lo, hi) if log else Normalize(lo, hi if hi > lo else lo + 1)
     dots = None
     for ax, r in zip(axes, results):
-        dots = ax.scatter(X[:, 0], X[:, 1], c=P, cmap="Greys_r", vmin=lo, vmax=hi if hi > lo else lo + 1,
-                          s=9, linewidths=0, alpha=0.85, zorder=1)
+        dots = ax.scatter(X[:, 0], X[:, 1], c=P, cmap="Greys_r", norm=norm, s=9, linewidths=0, alpha=0.85,
+                          zorder=1)
         t = r.top
         ax.scatter(X[t, 0], X[t, 1], s=70, facecolors="none", edgecolors="#d62728", linewidths=1.4, zorder=3)
         for rank, i in enumerate(t, start=1):
@@ -101,7 +106,7 @@ def ranking_figure(embedding: np.ndarray, results: Sequence[RankResult], *, titl
         ax.tick_params(labelsize=6)
         ax.grid(True, lw=0.3, alpha=0.4)
     cbar = fig.colorbar(dots, ax=list(axes), shrink=0.8)
-    cbar.set_label("plausibility cost P (lower is better)", fontsize=7)
+    cbar.set_label("plausibility cost P (lower is better" + ("; log scale)" if log else ")"), fontsize=7)
     cbar.ax.tick_params(labelsize=6)
     if title:
         fig.suptitle(title, fontsize=10)
