@@ -38,8 +38,8 @@ Solution, all in displacement form (unknown = change from the assembled trajecto
 constraint means exactly no change), every linear system as normal equations whose rows of
 single tracks are banded (a frame meets its neighbours within two frames) and whose few
 interaction rows couple tracks at a few frames; each is factorized by banded Cholesky with
-the interaction frames' unknowns eliminated last (:class:`_Banded`; several times faster than
-a general sparse LU here and as stable):
+the interaction frames' unknowns eliminated last (:class:`_Banded`; as stable as a general
+sparse LU and, with no sparse matrices built per iteration, the editor 2-3 times faster):
 
 1. headings alone: the heading rows are linear -> one least-squares solve;
 2. positions with the headings of step 1: the rotated Laplacian targets and the Eq. 6
@@ -501,8 +501,8 @@ class _Banded:
     update).  ``factor``: a :class:`_BandFactor` of this ``A`` whose interface holds every
     column of ``U`` (then ``ab`` and ``segments`` are not used), so that systems differing
     only in their coupling rows share the banded work.  Raises ``numpy.linalg.LinAlgError``
-    when the matrix is not positive definite.  (SuperLU on the whole sparse matrix took several
-    times longer here: ~2,600 frames, 20-odd interaction rows.)
+    when the matrix is not positive definite.  (SuperLU on the whole sparse matrix took 2-3 times
+    longer here: ~2,600 frames, 20-odd interaction rows; 6.8 ms for a Newton matrix.)
     """
 
     def __init__(self, ab: np.ndarray | None, u: _Rows | None, segments: Sequence[tuple[int, int]] = (),
@@ -904,7 +904,6 @@ class _Temporal:
         #: the Laplacian rows ``(m, 3)`` frames and values, for reduced matrices (:meth:`_eqp`)
         self._rows = (layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3)))
         s = np.sqrt(cfg.eq7_time * con.weight)
-        self._pairs = (con.gi, con.gj, s)
         self.c = _Rows.pairs(con.gj, con.gi, s)  # s (d_i - d_j)
         self.rhs = self.c.tdot(-s * (t0[con.gi] - t0[con.gj]), n)  # rows s (d_i - d_j) = -s (t~_i - t~_j)
         links = layout.links
@@ -939,9 +938,8 @@ class _Temporal:
         frames, vals = self._rows
         ab = _BandGram(group[frames], k, 2)(vals)
         ab[0] += np.bincount(group, minlength=k) * self.cfg.time_anchor
-        gi, gj, s = self._pairs
         bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
-        solver = _Banded(ab, _Rows.pairs(group[gj], group[gi], s), list(zip(bounds[:-1], bounds[1:])))
+        solver = _Banded(ab, self.c.remap(group), list(zip(bounds[:-1], bounds[1:])))  # C Z
         rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)
         return solver.solve(rhs)[group] + offset
 

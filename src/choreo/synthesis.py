@@ -112,7 +112,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-import weakref
 from collections import defaultdict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -284,7 +283,6 @@ class Cascade:
     masks: tuple[np.ndarray, ...]
     #: ``(x, y) -> M (K_x, K_y) bool`` for node pairs joined by edges, ``x < y``.
     constraints: Mapping[tuple[int, int], np.ndarray]
-    path_arrays: Any = None
 
     def constraint(self, x: int, y: int) -> np.ndarray:
         """``M[k_x, k_y]``: every edge between nodes ``x`` and ``y`` has a path for these candidates."""
@@ -532,7 +530,7 @@ def build_cascade(scene: Scene, db, paths, config: SynthesisConfig = SynthesisCo
     if paths.n_clips != len(db.clips):
         raise SynthesisError(f"the transition table has {paths.n_clips} clips, the database {len(db.clips)}: "
                              "it was built for another database; rebuild it (choreo.paths.load_or_build_paths)")
-    counts = _path_arrays(paths).counts
+    counts = paths.counts
     path_out = counts.sum(axis=1) > 0
     path_in = counts.sum(axis=0) > 0
     nodes = []
@@ -581,8 +579,7 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
         qa[e], qb[e] = nodes[a].position(c), nodes[b].position(c)
         fb[e] = base[a] + qa[e] * nodes[a].K
         tb[e] = base[b] + qb[e] * nodes[b].K
-    pa = _path_arrays(paths)
-    counts = pa.counts
+    counts = paths.counts
     cons: dict[tuple[int, int], np.ndarray] = {}
     for e in range(E_):
         a, b = int(graph.edge_from[e]), int(graph.edge_to[e])
@@ -593,32 +590,8 @@ def _finish_cascade(scene, graph, order, nodes, fps, paths) -> Cascade:
         cons[key] = cons[key] & Mk if key in cons else Mk
     masks = tuple(np.ones(nd.K, bool) for nd in nodes)
     return Cascade(scene, graph, order, nodes, float(fps), int(paths.n_clips), base, f_clip, f_S, gr.inverse(f_S),
-                   f_E, gr.inverse(f_E), f_s, f_e, qa, qb, fb, tb, pa.pair_ptr, paths.transform, paths.steps,
-                   float(paths.time_limit), masks, cons, pa)
-
-
-class _PathArrays(NamedTuple):
-    """A transition table's pair index as the cascade wants it (computed once per table; the
-    paths themselves are packed per edge when needed, :meth:`Cascade.path_rows`)."""
-
-    pair_ptr: np.ndarray  # (C*C+1,) int64
-    counts: np.ndarray  # (C, C) int64
-
-
-_PATH_ARRAYS: "weakref.WeakKeyDictionary[Any, _PathArrays]" = weakref.WeakKeyDictionary()
-
-
-def _path_arrays(paths) -> _PathArrays:
-    try:
-        return _PATH_ARRAYS[paths]
-    except (KeyError, TypeError):
-        pass
-    pa = _PathArrays(np.asarray(paths.pair_ptr, np.int64), np.asarray(paths.counts, np.int64))
-    try:
-        _PATH_ARRAYS[paths] = pa
-    except TypeError:  # not weak-referenceable: no caching
-        pass
-    return pa
+                   f_E, gr.inverse(f_E), f_s, f_e, qa, qb, fb, tb, np.asarray(paths.pair_ptr, np.int64),
+                   paths.transform, paths.steps, float(paths.time_limit), masks, cons)
 
 
 # =========================================================================== pruning
@@ -1552,7 +1525,7 @@ def prepare_scene(scene: Scene, db, paths, config: SynthesisConfig = SynthesisCo
             plays[(nd.event.id, c)] = np.unique(nd.clips[:, q])
     if config.max_bridge_nodes <= 0:
         return out
-    return _bridge(out, plays, idle, _path_arrays(paths).counts > 0, config.max_bridge_nodes)
+    return _bridge(out, plays, idle, paths.counts > 0, config.max_bridge_nodes)
 
 
 def _bridge(scene: Scene, plays: Mapping[tuple[str, str], np.ndarray], idle: np.ndarray, link: np.ndarray,
