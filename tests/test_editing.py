@@ -56,14 +56,46 @@ def test_interaction_pulls_both_walkers_together_smoothly_and_locally():
     assert res.after.position[0] < 0.05 * res.before.position[0]
     da, db = res.root_offsets
     assert da[150, 0] == pytest.approx(0.5, abs=0.01) and db[150, 0] == pytest.approx(-0.5, abs=0.01)
-    # no kink: the displacement bends over ~1.5 s; a kink would put ~0.5 m into one second difference
+    # mirror images of each other: A veers left as much as B veers right
+    np.testing.assert_allclose(da[:, [0, 2]], -db[:, [0, 2]], atol=1e-6)
+    # no kink: the displacement bends over seconds; a kink would put ~0.5 m into one second difference
     for d in (da, db):
         assert np.abs(np.diff(d[:, 0], 2)).max() < 2e-3
-        assert np.abs(d[450:, :2]).max() < 0.01  # 10 s and more from the constraint: barely moves
-        assert np.abs(d[:, 2]).max() < 1e-9  # headings already agreed
-    assert np.abs(da[:, 1]).max() < 1e-6  # no reason to move along the walk
+        assert np.abs(d[450:, :2]).max() < 0.03  # 10 s and more from the constraint: barely moves
+        # each walks a little askew (a few degrees) towards the other rather than sidestepping
+        assert 0.01 < np.abs(d[:, 2]).max() < 0.15
+        assert np.abs(d[:, 1]).max() < 0.02  # hardly any change along the walk
+        assert _slide(walker("A", 0.0), d).max() < 0.15
     assert res.spatial_energy > 0
     np.testing.assert_allclose(res.ground[0][:, 0], a.ground[:, 0] + da[:, 0])
+
+
+def _slide(track: Track, offsets: np.ndarray) -> np.ndarray:
+    """Per link, how much editing changed the root's step in the character's own frame (m/s):
+    what feet planted on the floor would slide by."""
+    p0 = track.ground[:, 1] + 1j * track.ground[:, 0]
+    p1 = p0 + offsets[:, 1] + 1j * offsets[:, 0]
+    return np.abs(np.diff(p1) - np.exp(1j * offsets[:-1, 2]) * np.diff(p0)) * FPS
+
+
+def test_standing_character_does_not_slide_when_a_walker_can_take_the_change():
+    # A walks past S, who stands 1.5 m to A's left; at frame 400 S should be 1 m further left of A
+    # than assembled.  Either can change its path: S standing still must not glide over the floor.
+    a = walker("A", 0.0)
+    s = Track("S", np.tile([1.5, 6.0, 0.0], (600, 1)), np.arange(600) / FPS)
+    r1 = tuple(to_ground(relative(from_ground(a.ground[100]), from_ground(s.ground[100]))))
+    x, z, th = to_ground(relative(from_ground(a.ground[400]), from_ground(s.ground[400])))
+    its = [Interaction(0, 100, 1, 100, r1), Interaction(0, 400, 1, 400, (x + 1.0, z, th))]
+    res = edit([a, s], its)
+    assert res.after.position.max() < 0.01
+    da, ds = res.root_offsets
+    assert _slide(s, ds).max() < 0.01 and _slide(a, da).max() < 0.05
+    # S may turn in place a little (rigidly), but does not shift under its own feet
+    assert np.ptp(ds[:, :2], axis=0).max() < 0.02
+    # without the step rows the Laplacian alone lets S slide (the same change, put elsewhere)
+    plain = edit([a, s], its, EditConfig(velocity=0.0))
+    assert plain.after.position.max() < 0.01
+    assert _slide(s, plain.root_offsets[1]).max() > 10 * _slide(s, ds).max()
 
 
 def test_heading_constraint_turns_both_and_keeps_the_placement():
@@ -104,7 +136,7 @@ def test_satisfied_interaction_changes_nothing():
         np.testing.assert_allclose(t, tr.times, atol=1e-9)
 
 
-def _spatial_energy(cfg, ground0, ground, interactions):
+def _spatial_energy(cfg, ground0, ground, interactions, fps=FPS):
     """The spatial energy of the module docstring, written out independently (no Eq. 8)."""
     e = 0.0
     for g0, g in zip(ground0, ground):
@@ -115,6 +147,11 @@ def _spatial_energy(cfg, ground0, ground, interactions):
         rot = np.exp(1j * (th - th0)[1:-1])
         e += cfg.laplacian * (np.sum(np.abs(lp - rot * l0p) ** 2)
                               + cfg.angle_weight * np.sum((np.diff(th, 2) - np.diff(th0, 2)) ** 2))
+        # steps in the character's own frame, weighted by how still the root stands
+        c = cfg.velocity * (cfg.velocity_speed / (np.abs(np.diff(p0)) * fps + cfg.velocity_speed)) ** 2
+        step_rot = np.exp(1j * (th - th0)[:-1])
+        e += np.sum(c * (np.abs(np.diff(p) - step_rot * np.diff(p0)) ** 2
+                         + cfg.angle_weight * (np.diff(th) - np.diff(th0)) ** 2))
         e += cfg.anchor * (np.sum(np.abs(p - p0) ** 2) + cfg.angle_weight * np.sum((th - th0) ** 2))
     for it in interactions:
         gi, gj = ground[it.i][it.k], ground[it.j][it.l]
@@ -429,3 +466,34 @@ def test_eight_characters_1800_frames_100_interactions():
     assert after["eq6_angle"]["max"] < 0.01 * before["eq6_angle"]["max"]
     assert after["eq7_time"]["max"] < 0.01 * before["eq7_time"]["max"]
     assert all(np.diff(t).min() >= EditConfig().min_step - 1e-12 for t in res.times)  # up to rounding
+
+
+def test_foot_slide_measures_planted_feet():
+    from choreo.editing import SLIDING_SPEED, foot_slide
+
+    s = standing("S", 0.0, 0.0, 0.3, frames=61)  # a T-pose standing still: every foot is planted
+    t = s.times
+    shifted = s.ground + np.array([0.4, -0.2, 0.1])  # one rigid move of the whole stretch: no slide
+    assert foot_slide([s], [apply_ground_edit(s.positions, s.ground, shifted)], [t]) == (0.0, 0.0)
+    glide = s.ground.copy()
+    glide[:, 0] += 0.5 * t  # drifts sideways at 0.5 m/s
+    mean, share = foot_slide([s], [apply_ground_edit(s.positions, s.ground, glide)], [t])
+    assert mean == pytest.approx(0.5) and share == 1.0
+    # the same drift in twice the time (a time warp to half speed) slides half as fast
+    mean, share = foot_slide([s], [apply_ground_edit(s.positions, s.ground, glide)], [2 * t])
+    assert mean == pytest.approx(0.25) and share == 0.0 and 0.25 < SLIDING_SPEED
+    # walking feet are not planted where they swing: a T-pose carried along at 1.2 m/s has no planted foot
+    w = walker("W", 0.0, frames=61)
+    w = Track("W", w.ground, w.times, posed(w.ground))
+    assert foot_slide([w], [w.positions], [w.times]) == (0.0, 0.0)
+    assert foot_slide([walker("V", 0.0)], [None], [walker("V", 0.0).times]) == (0.0, 0.0)  # no body: nothing
+
+
+def test_edit_reports_how_far_planted_feet_slide():
+    # two standing people who should stand 0.6 m further apart: both shift rigidly, feet stay put
+    a, b = standing("A", 0.0, 0.0, 0.0, frames=90), standing("B", 0.0, 1.0, np.pi, frames=90)
+    rel = tuple(to_ground(relative(from_ground(a.ground[45]), from_ground(b.ground[45]))))
+    res = edit([a, b], [Interaction(0, 45, 1, 45, (rel[0], rel[1] + 0.6, rel[2]))])
+    assert res.after.position[0] < 0.01
+    assert res.foot_slide < 0.01 and res.foot_slide_share == 0.0
+    assert res.metrics()["foot_slide"] == res.foot_slide

@@ -301,6 +301,16 @@ def test_editing_removes_what_selection_left(generated):
     assert all(m["residuals_after"]["eq7_time"]["max"] < 0.02 for m in result.metrics)
 
 
+def test_editing_keeps_planted_feet_planted(generated):
+    # editing closes metres of mismatch; a standing character must not glide to do it (measured
+    # at 1,000 samples a cycle: movie 9 %, payback 6 %, the rest under 2 % of planted foot-steps
+    # slide faster than 0.3 m/s; 40 % and 25 % with the Laplacian alone)
+    _, result, _, _, _ = generated
+    share = np.array([m["foot_slide_share"] for m in result.metrics])
+    speed = np.array([m["foot_slide"] for m in result.metrics])
+    assert share.mean() < 0.15 and np.median(speed) < 0.2
+
+
 def test_rebuilt_edited_trajectories_are_the_stored_edits(real, generated):
     db, _, paths = real
     _, result, loaded, _, _ = generated

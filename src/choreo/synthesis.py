@@ -1615,7 +1615,8 @@ def _metrics(cand: CandidateScene, cascade: Cascade, config: SynthesisConfig) ->
     ``closure`` Eq. 3 ``xi`` of the selected sample and ``closure_parts`` its ``(|v| m, |theta|
     rad, |delta| s)``; ``closure_edited`` the same measured on the edited trajectories
     (:func:`track_closure`); editing energies per frame, residuals before/after (Eq. 6-8),
-    interpenetrating frames; ``frames`` per character."""
+    interpenetrating frames, planted feet's slide (:func:`choreo.editing.foot_slide`: mean m/s
+    and share of planted foot-steps sliding); ``frames`` per character."""
     sel = cand.selection
     out: dict[str, Any] = {
         "closure": [_r(x) for x in sel.closure[:, 0]],
@@ -1638,6 +1639,7 @@ def _metrics(cand: CandidateScene, cascade: Cascade, config: SynthesisConfig) ->
             "residuals_after": _round_tree(m["residuals_after"]),
             "interpenetration_frames": int(m["interpenetration_frames"]),
             "interpenetration_max_depth": _r(m["interpenetration_max_depth"]),
+            "foot_slide": _r(m["foot_slide"]), "foot_slide_share": _r(m["foot_slide_share"]),
         })
     out["frames"] = [int(t.n_frames) for t in cand.tracks]
     return out
