@@ -55,3 +55,27 @@ def test_bad_worker_count_is_refused_before_any_work(command, tmp_path, capsys):
     assert main(command + ["--workers", "0", "--out", str(tmp_path / "out")]) == 2
     assert "--workers 0" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_main_job_export_is_the_same_from_one_process_or_two(real_database, tmp_path):
+    # the main job exports its top scenes with forked workers: same files, bytes and order as one process
+    from choreo.cli import _export_top
+    from choreo.synthesis import SynthesisConfig, generate
+    from choreo.spec import Vocabulary, load_scene
+
+    db, graph, paths = real_database
+    spec = EXAMPLES / "small" / "greeting.yaml"
+    scene = load_scene(spec, Vocabulary.from_database(db))
+    result = generate(scene, db, graph, paths, n=2, seed=3, config=SynthesisConfig(samples_per_cycle=200), workers=1)
+    text = spec.read_text(encoding="utf-8")
+    lists = []
+    for w in (1, 2):
+        out = tmp_path / f"w{w}"
+        files = _export_top((result, db, paths, text, out), [(1, 1), (2, 0)], w)
+        lists.append([p.relative_to(out) for p in files])
+        assert sorted(files) == sorted(p for p in out.rglob("*") if p.is_file())  # every file listed, once
+    assert lists[0] == lists[1]  # in the same order: scene by scene, BVH, GLB, GIF, PNG
+    assert [p.parts[0] for p in lists[0]] == sorted(p.parts[0] for p in lists[0])
+    assert [p.suffix for p in lists[0] if p.parts[0] == "top1"][-2:] == [".gif", ".png"]
+    for rel in lists[0]:
+        assert (tmp_path / "w1" / rel).read_bytes() == (tmp_path / "w2" / rel).read_bytes(), rel

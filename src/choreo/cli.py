@@ -168,8 +168,6 @@ def _main_job(args: argparse.Namespace) -> int:
     DivRank, and the top scenes exported (BVH, GLB, GIF preview, contact sheet) into ``--out``."""
     import time
 
-    from .export import export_scene
-    from .scenes import scene_motion
     from .spec import Vocabulary, check_spec
     from .synthesis import SynthesisError, generate, write
 
@@ -221,11 +219,8 @@ def _main_job(args: argparse.Namespace) -> int:
     (out / "ranking.json").write_text(json.dumps(ranked.to_json(), indent=1), encoding="utf-8")
     t = time.perf_counter()
     written: list[Path] = [out / "database.json", out / "ranking.png", out / "ranking.json"]
-    for r, idx in enumerate(ranked.top[: args.top], 1):
-        scene_m = scene_motion(result, int(idx), db, pre.paths, text, {"rank": r, "ranking": "divrank"})
-        folder = out / f"top{r}"
-        for fmt in ("bvh", "glb", "gif", "png"):
-            written += export_scene(scene_m, fmt, folder)
+    written += _export_top((result, db, pre.paths, text, out), list(enumerate(ranked.top[: args.top], 1)),
+                           args.workers)
     stages.append((f"export top {args.top} (BVH, GLB, GIF, PNG)", time.perf_counter() - t))
     for p in written:
         _out.print(f"wrote {escape(str(p))}", highlight=False)
@@ -236,6 +231,48 @@ def _main_job(args: argparse.Namespace) -> int:
         tt.add_row(escape(name), f"{sec:.1f}")
     _out.print(tt)
     return 0
+
+
+#: What :func:`_export_one` reads in a forked export worker: (result, db, paths, spec text, out folder).
+_EXPORT_CONTEXT: tuple | None = None
+
+#: The main job's files per top scene; the GIF (a few seconds a scene) is a job of its own.
+_EXPORT_JOBS = (("gif",), ("bvh", "glb", "png"))
+
+
+def _export_one(job: tuple[int, int, tuple[str, ...]]) -> dict[str, list[Path]]:
+    from .export import export_scene
+    from .scenes import scene_motion
+
+    assert _EXPORT_CONTEXT is not None, "export worker started without its context"
+    result, db, paths, text, out = _EXPORT_CONTEXT
+    rank, idx, formats = job
+    scene_m = scene_motion(result, int(idx), db, paths, text, {"rank": rank, "ranking": "divrank"})
+    return {fmt: export_scene(scene_m, fmt, out / f"top{rank}") for fmt in formats}
+
+
+def _export_top(context: tuple, ranked: list[tuple[int, int]], workers: int) -> list[Path]:
+    """Export the ranked scenes ``(rank, candidate)`` (BVH, GLB, GIF, PNG each, into
+    ``out/top<rank>``) with up to ``workers`` forked processes; returns the files written, scene
+    by scene in rank order, each scene's in the order BVH, GLB, GIF, PNG."""
+    import multiprocessing
+
+    global _EXPORT_CONTEXT
+    jobs = [(r, idx, fmts) for r, idx in ranked for fmts in _EXPORT_JOBS]
+    w = min(workers, len(jobs))
+    _EXPORT_CONTEXT = context
+    try:
+        if w <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            done = [_export_one(j) for j in jobs]
+        else:
+            with multiprocessing.get_context("fork").Pool(w) as pool:
+                done = pool.map(_export_one, jobs, chunksize=1)
+    finally:
+        _EXPORT_CONTEXT = None
+    files: dict[int, dict[str, list[Path]]] = {}
+    for (r, _, _), d in zip(jobs, done):
+        files.setdefault(r, {}).update(d)
+    return [p for r, _ in ranked for fmt in ("bvh", "glb", "gif", "png") for p in files[r][fmt]]
 
 
 def _bar(label: str, total: int):

@@ -413,12 +413,44 @@ def _status(scene: SceneMotion, frame: int, active: np.ndarray) -> str:
     return "   |   ".join(parts)
 
 
+class _Lettering:
+    """Text painted onto rendered pixels with Pillow, in matplotlib's own fonts (DejaVu).
+
+    Every animated frame has a clock, a status line and a label per character; drawn by
+    matplotlib they were half of a GIF's time (its glyphs are rasterized again at every draw),
+    with Pillow a few hundredths of that.
+    """
+
+    def __init__(self, style: PreviewStyle):
+        from matplotlib.font_manager import FontProperties, findfont
+        from PIL import ImageFont
+
+        px = max(1, int(round(style.font_size * style.dpi / 72.0)))
+        self.bold = ImageFont.truetype(findfont(FontProperties(weight="bold")), px)
+        self.mono = ImageFont.truetype(findfont(FontProperties(family="monospace")), px)
+        self.points = style.dpi / 72.0  # pixels per typographic point
+
+    def paint(self, pixels: np.ndarray, texts: Sequence[tuple[str, tuple[float, float], str, object, str]]
+              ) -> np.ndarray:
+        """``pixels`` ``(H, W, 3)`` with ``texts`` ``(text, (x, y) pixels from the top left,
+        colour, font, Pillow anchor)`` drawn in order; returns a new array."""
+        from PIL import Image, ImageDraw
+
+        img = Image.fromarray(pixels)
+        draw = ImageDraw.Draw(img)
+        for text, xy, colour, font, anchor in texts:
+            if text:
+                draw.text(xy, text, fill=colour, font=font, anchor=anchor)
+        return np.asarray(img)
+
+
 def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = PreviewStyle()
                    ) -> Iterator[np.ndarray]:
     """The preview's pictures, ``(height, width, 3)`` uint8 RGB, one per :func:`frame_indices` entry.
 
-    The picture is the stage (one figure, its artists moved with ``set_data`` every frame)
-    above the timeline strip (:class:`_TimelinePicture`); each picture is a fresh array.
+    The picture is the stage (one figure, its artists moved with ``set_data`` every frame; its
+    texts painted by :class:`_Lettering`) above the timeline strip (:class:`_TimelinePicture`);
+    each picture is a fresh array.
     """
     idx = frame_indices(scene.n_frames, scene.fps, fps)
     if style.width % 2 or style.height % 2 or style.width < 64 or style.height < 64:
@@ -430,11 +462,13 @@ def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = 
     canvas = FigureCanvasAgg(fig)
     main = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     stage = _Stage(main, view)
+    for lb in stage.labels:  # painted afterwards, with the clock and the status line
+        lb.set_visible(False)
     strip = _TimelinePicture(view, style.width, strip_h)
-    clock = main.text(0.01, 0.985, "", transform=main.transAxes, ha="left", va="top",
-                      fontsize=style.font_size, color=style.text_colour, family="monospace", zorder=7)
-    status = main.text(0.01, 0.935, "", transform=main.transAxes, ha="left", va="top",
-                       fontsize=style.font_size, color=style.cursor_colour, fontweight="bold", zorder=7)
+    letters = _Lettering(style)
+    lift = 3 * letters.points  # labels sit 3 points above the head
+    clock_xy = (0.01 * style.width, (1 - 0.985) * stage_h)
+    status_xy = (0.01 * style.width, (1 - 0.935) * stage_h)
     longest = max(len(n) for n in scene.characters) + 2 + max([len(e["verb"]) for e in scene.events], default=0)
     centre, half = view.framing(style.width / stage_h, scene.fps, view.label_fraction(style.width, longest))
     starts = np.array([e["start_frame"] for e in scene.events], dtype=int)
@@ -449,9 +483,14 @@ def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = 
                 tags[c] = f"{tags[c]}, {scene.events[i]['verb']}" if tags[c] else scene.events[i]["verb"]
         stage.show(f, tags=tags)
         stage.frame_to(centre[f], half[f])
-        clock.set_text(f"{scene.name}   t = {f / scene.fps:6.2f} s / {scene.duration:.2f} s   frame {f}")
-        status.set_text(_status(scene, f, active))
-        yield np.concatenate([_draw(canvas, (stage_h, style.width)), strip.picture(f, active)])
+        pixels = _draw(canvas, (stage_h, style.width))
+        at = main.transData.transform(view.label[:, f])  # (C, 2) display pixels, y up
+        texts = [(lb.get_text(), (x, stage_h - y - lift), colour, letters.bold, "md")
+                 for lb, (x, y), colour in zip(stage.labels, at, view.colours)]
+        texts += [(f"{scene.name}   t = {f / scene.fps:6.2f} s / {scene.duration:.2f} s   frame {f}", clock_xy,
+                   style.text_colour, letters.mono, "la"),
+                  (_status(scene, f, active), status_xy, style.cursor_colour, letters.bold, "la")]
+        yield np.concatenate([letters.paint(pixels, texts), strip.picture(f, active)])
 
 
 def _palette_image(style: PreviewStyle, colours: Sequence[str]):
