@@ -268,17 +268,23 @@ def test_time_constraint_is_met_with_a_smooth_monotone_warp():
     assert res.info["time_method"] == "unconstrained"
 
 
-def _temporal_gradient(t0s, ts, pairs, cfg):
+def _temporal_gradient(t0s, ts, pairs, cfg, rates=None):
     """Gradient (s^-1 units aside) of the temporal energy of the module docstring at times ``ts``,
-    written out independently: d/dt of sum (D2 t - D2 t0)^2 + anchor + Eq. 7 terms."""
+    written out independently: d/dt of sum (D2 t - D2 t0)^2 + anchor + Eq. 7 terms, plus
+    ``sum c_k (D1 t - D1 t0)^2`` with per-link weights ``rates[track]`` when given."""
     grads = []
-    for t0, t in zip(t0s, ts):
+    for n, (t0, t) in enumerate(zip(t0s, ts)):
         lap = np.diff(t - t0, 2)
         g = np.zeros(len(t))
         g[:-2] += lap
         g[1:-1] -= 2 * lap
         g[2:] += lap
-        grads.append(2 * cfg.time_laplacian * g + 2 * cfg.time_anchor * (t - t0))
+        g = cfg.time_laplacian * g
+        if rates is not None:
+            r = rates[n] * np.diff(t - t0)
+            g[:-1] -= r
+            g[1:] += r
+        grads.append(2 * g + 2 * cfg.time_anchor * (t - t0))
     flat = np.concatenate(grads)
     allt = np.concatenate(ts)
     for gi, gj in pairs:
@@ -313,6 +319,49 @@ def test_large_time_shift_hits_the_monotonicity_bound_and_is_optimal():
     assert primal.info["time_method"] == "primal" and primal.info["time_converged"]
     for t, w in zip(primal.times, res.times):
         np.testing.assert_allclose(t, w, atol=1e-9)
+
+
+def _waving(name: str, x: float, frames: int, busy: slice, t0: float = 0.0) -> Track:
+    """A T-pose standing at ``x`` whose hands swing 0.3 m up and down at 2 Hz (up to 3.8 m/s)
+    during the frames ``busy`` and hold still otherwise."""
+    g = np.tile([x, 0.0, 0.0], (frames, 1)).astype(float)
+    pos = posed(g)
+    k = np.arange(frames)
+    swing = np.where((k >= busy.start) & (k < busy.stop), 0.3 * np.sin(2 * np.pi * 2.0 * k / FPS), 0.0)
+    for hand in ("LeftHand", "RightHand", "LeftHand_End", "RightHand_End"):
+        pos[:, CANONICAL.index(hand), 1] += swing
+    return Track(name, g, t0 + k / FPS, pos)
+
+
+def test_time_warp_goes_where_the_bodies_are_calm():
+    # B's clock runs 1 s late against A's at frame 200 (and both start together): 1 s of warp
+    # to place within the first 200 frames.  A waves its arms fast until frame 100, B after
+    # frame 100; slow motion of a fast swing is what a viewer sees, of a still pose nobody does.
+    a, b = _waving("A", 0.0, 300, slice(0, 100)), _waving("B", 2.0, 300, slice(100, 300))
+    its = [Interaction(0, 0, 1, 0, (2.0, 0.0, 0.0)), Interaction(0, 200, 1, 170, (2.0, 0.0, 0.0))]
+    cfg = EditConfig()
+    res = edit([a, b], its, cfg)
+    assert res.after.time.max() < 1e-3
+    rate = [np.abs(np.diff(t) * FPS - 1) for t in res.times]  # change of clock rate per frame
+    busy_a, calm_a = rate[0][:100].mean(), rate[0][100:200].mean()
+    calm_b, busy_b = rate[1][:100].mean(), rate[1][100:170].mean()
+    assert busy_a < 0.25 * calm_a and busy_b < 0.25 * calm_b
+    plain = edit([a, b], its, EditConfig(time_activity=0.0))  # the Laplacian alone warps the swings too
+    r0 = [np.abs(np.diff(t) * FPS - 1) for t in plain.times]
+    assert r0[0][:100].mean() > 3 * busy_a and r0[1][100:170].mean() > 3 * busy_b
+    # still the optimum of the documented energy with its rate rows (KKT, as above)
+    from choreo.editing import _activity, _Layout
+
+    act = _activity([a, b], _Layout(np.array([a.n_frames, b.n_frames])))
+    c = cfg.time_activity * (act / (act + cfg.activity_speed)) ** 2
+    grads = _temporal_gradient([a.times, b.times], res.times, [(0, 300), (200, 300 + 170)], cfg, [c[:299], c[299:]])
+    scale = 2 * cfg.eq7_time * 1.0  # the Eq. 7 gradient of the 1 s mismatch before editing
+    for g, t in zip(grads, res.times):
+        m = np.diff(t) < cfg.min_step + 1e-9
+        dh = np.cumsum(g[::-1])[::-1][1:]
+        assert abs(g.sum()) < 1e-6 * scale
+        assert np.abs(dh[~m]).max() < 1e-6 * scale
+        assert m.sum() == 0 or dh[m].min() > -1e-6 * scale
 
 
 def test_conflicting_time_constraints_keep_time_monotone():

@@ -73,8 +73,18 @@ sparse LU and, with no sparse matrices built per iteration, the editor 2-3 times
 Temporal energy (per character, coupled by Eq. 7)::
 
     E_t = time_laplacian * sum_k (D2 t_k - D2 ~t_k)^2 + time_anchor * sum_k (t_k - ~t_k)^2
+        + sum_links r_k (D1 t_k - D1 ~t_k)^2                                           (clock rate)
         + sum_interactions w * eq7_time * (t_i^k - t_j^l)^2                             (Eq. 7)
     subject to  t_{k+1} - t_k >= min_step  (monotone)
+
+The rate rows keep the clock running at its own speed where the body moves fast: slow motion of
+a swing or a punch is what a viewer notices, of a still pose or an idle shuffle nobody does.
+``r_k = time_activity * (a_k / (a_k + activity_speed))^2`` with ``a_k`` the fastest of hands, feet
+and head relative to the hips over the link, as assembled (m/s; no rows on tracks without
+positions).  Measured on 30 candidates each, the links warped by more than 20 % among those
+with an end effector faster than 1.5 m/s fell from 49.6 to 5.0 % (movie) and 16.9 to 1.9 %
+(three_people), all links warped that much from 45 to 10 % and 11 to 5 %; the largest Eq. 7
+residual after editing rose from 6e-6 to 6e-4 s (``time_activity`` 10 gives 5e-3 s).
 
 solved exactly (times come out monotone up to rounding, 1e-12 s): the unconstrained
 solve; when it breaks monotonicity, a primal-dual active-set method (increments in the active
@@ -218,6 +228,8 @@ class EditConfig:
     eq8_distance: float = 100.0  # Eq. 8 end-effector distance rows, per m^2
     time_laplacian: float = 1.0  # time-warp smoothness, per s^2 of second-difference change
     time_anchor: float = 1e-6  # weak anchor of each frame's time, per s^2
+    time_activity: float = 1.0  # clock-rate preservation per s^2 (per frame) where the body moves fast
+    activity_speed: float = 1.0  # m/s; hands, feet or head this fast relative to the hips get a quarter of it
     eq7_time: float = 100.0  # Eq. 7 synchronization rows, per s^2
     min_step: float = 0.5 / 30.0  # s; the warped clock advances at least this much a frame (half speed at 30 fps)
     #: Joint refinement steps after the two linear solves (0: skip, no Eq. 8).  Measured on 40
@@ -234,10 +246,11 @@ class EditConfig:
 
     def __post_init__(self) -> None:
         for name in ("laplacian", "angle_weight", "anchor", "time_laplacian", "time_anchor", "min_step",
-                     "velocity_speed"):
+                     "velocity_speed", "activity_speed"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"EditConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("eq6_position", "eq6_angle", "eq8_distance", "eq7_time", "penetration_tolerance", "velocity"):
+        for name in ("eq6_position", "eq6_angle", "eq8_distance", "eq7_time", "penetration_tolerance", "velocity",
+                     "time_activity"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"EditConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         if self.gauss_newton_iterations < 0 or self.time_pdas_iterations < 0:
@@ -981,14 +994,46 @@ class _Spatial:
 # --------------------------------------------------------------------------- temporal solve
 
 
+#: Joints whose speed relative to the hips measures how much a body moves (:func:`_activity`).
+_ACTIVE_JOINTS = ("LeftHand", "RightHand", "LeftFoot", "RightFoot", "Head")
+
+
+def _activity(tracks: Sequence[Track], layout: _Layout) -> np.ndarray | None:
+    """Per link ``(n_links,)``: the fastest of hands, feet and head relative to the hips (m/s,
+    as assembled; 0 on tracks without positions), or None when no track has positions."""
+    if all(tr.positions is None for tr in tracks):
+        return None
+    ends = [CANONICAL.index(j) for j in _ACTIVE_JOINTS]
+    hips = CANONICAL.index("Hips")
+    out = []
+    for tr in tracks:
+        if tr.positions is None:
+            out.append(np.zeros(max(tr.n_frames - 1, 0)))
+            continue
+        rel = tr.positions[:, ends] - tr.positions[:, hips:hips + 1]
+        step = np.linalg.norm(np.diff(rel, axis=0), axis=-1).max(axis=-1) if tr.n_frames > 1 else np.zeros(0)
+        out.append(step / np.diff(tr.times))
+    return np.concatenate(out)
+
+
 class _Temporal:
     """The time warp on the concatenated axis; unknown ``d = t - t~``, ``D1 d >= lo`` at every link."""
 
-    def __init__(self, layout: _Layout, t0: np.ndarray, con: _Constraints, cfg: EditConfig) -> None:
+    def __init__(self, layout: _Layout, t0: np.ndarray, con: _Constraints, cfg: EditConfig,
+                 activity: np.ndarray | None = None) -> None:
         self.layout, self.cfg, self.t0 = layout, cfg, t0
         n, m = layout.n, len(layout.interior)
-        #: the Laplacian rows ``(m, 3)`` frames and values, for reduced matrices (:meth:`_eqp`)
-        self._rows = (layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3)))
+        #: the rows of single tracks ``(rows, 3)`` frames and values, for reduced matrices
+        #: (:meth:`_eqp`): Laplacians, then the rate rows ``sr_g (d_{g+1} - d_g)`` (padded)
+        frames, vals = layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3))
+        self.sr = None
+        if activity is not None and cfg.time_activity > 0:
+            a0 = cfg.activity_speed
+            self.sr = np.sqrt(cfg.time_activity) * activity / (activity + a0)  # (n_links,)
+            lk = layout.links
+            frames = np.concatenate([frames, np.column_stack([lk, lk + 1, lk + 1])])
+            vals = np.concatenate([vals, np.column_stack([-self.sr, self.sr, np.zeros_like(self.sr)])])
+        self._rows = (frames, vals)
         s = np.sqrt(cfg.eq7_time * con.weight)
         self.c = _Rows.pairs(con.gj, con.gi, s)  # s (d_i - d_j)
         self.rhs = self.c.tdot(-s * (t0[con.gi] - t0[con.gj]), n)  # rows s (d_i - d_j) = -s (t~_i - t~_j)
@@ -997,9 +1042,12 @@ class _Temporal:
         self.info: dict[str, Any] = {}
 
     def _m(self, d: np.ndarray) -> np.ndarray:
-        """The normal matrix ``time_laplacian D2^T D2 + time_anchor I + C^T C`` times ``d``."""
+        """The normal matrix ``time_laplacian D2^T D2 + D1^T S^2 D1 + time_anchor I + C^T C`` times ``d``."""
         lay, cfg = self.layout, self.cfg
-        return cfg.time_laplacian * (lay.d2t @ (lay.d2 @ d)) + cfg.time_anchor * d + self.c.tdot(self.c.dot(d), lay.n)
+        out = cfg.time_laplacian * (lay.d2t @ (lay.d2 @ d)) + cfg.time_anchor * d + self.c.tdot(self.c.dot(d), lay.n)
+        if self.sr is not None:
+            out += lay.d1t @ (self.sr**2 * (lay.d1 @ d))
+        return out
 
     def steps(self, d: np.ndarray) -> np.ndarray:
         lk = self.layout.links
@@ -1142,7 +1190,7 @@ def edit(
     p = spatial.positions(theta)
     theta, p, costs = spatial.gauss_newton(theta, p, config.gauss_newton_iterations if len(con.gi) else 0)
 
-    temporal = _Temporal(layout, t0, con, config)
+    temporal = _Temporal(layout, t0, con, config, _activity(tracks, layout))
     t = temporal.solve()
 
     after = _residuals(con, theta, p, theta - spatial.theta0, t)
