@@ -385,16 +385,9 @@ class _Layout:
         return self.d2.T.tocsr()
 
     @cached_property
-    def d1(self) -> sp.csr_matrix:
-        """First difference ``a_{g+1} - a_g`` at every link ``g``, ``(len(links), n)``."""
-        m = len(self.links)
-        return sp.csr_matrix((np.tile([-1.0, 1.0], m), (np.repeat(np.arange(m), 2),
-                                                        np.stack([self.links, self.links + 1], -1).ravel())),
-                             shape=(m, self.n))
-
-    @cached_property
-    def d1t(self) -> sp.csr_matrix:
-        return self.d1.T.tocsr()
+    def within(self) -> np.ndarray:
+        """``(n - 1,)`` bool: frames ``k`` and ``k + 1`` belong to one track (``k`` is a link)."""
+        return self.owner[:-1] == self.owner[1:]
 
     def segments(self, dof: int = 1, interleaved: bool = True) -> list[tuple[int, int]]:
         """Each track's range of unknowns when every frame has ``dof`` of them: ``dof``
@@ -412,6 +405,17 @@ class _Layout:
 
 
 _D2 = np.array([1.0, -2.0, 1.0])  # second-difference stencil
+
+
+def _d1t(y: np.ndarray) -> np.ndarray:
+    """``D1^T y`` ``(n,)`` for ``y`` ``(n - 1,)`` per ``k`` (``D1 a = a_{k+1} - a_k``, real or complex).
+
+    Step rows are kept at every ``k < n - 1``, with weight 0 where ``k`` and ``k + 1`` are two
+    tracks: the arithmetic stays on contiguous slices."""
+    out = np.zeros(len(y) + 1, dtype=y.dtype)
+    out[:-1] -= y
+    out[1:] += y
+    return out
 
 
 class _BandGram:
@@ -700,13 +704,13 @@ _MAX_STEP_POSITION = 0.5  # m, largest position change of one Newton step
 
 
 def _step_weights(layout: _Layout, p0: np.ndarray, times: np.ndarray | None, cfg: EditConfig) -> np.ndarray:
-    """Weight of each link's step row: ``velocity * (v0 / (speed + v0))^2`` with ``speed`` the
-    assembled root's floor speed over the link (m/s; ``times`` the frames' nominal times, 30 fps
-    when None) and ``v0 = velocity_speed``: full where the character stands, a quarter at ``v0``."""
-    a = layout.links
-    dt = np.full(len(a), 1.0 / 30.0) if times is None else np.maximum(times[a + 1] - times[a], 1e-6)
-    speed = np.abs(p0[a + 1] - p0[a]) / dt
-    return cfg.velocity * (cfg.velocity_speed / (speed + cfg.velocity_speed)) ** 2
+    """``(n - 1,)`` weight of each step row: ``velocity * (v0 / (speed + v0))^2`` with ``speed`` the
+    assembled root's floor speed from frame ``k`` to ``k + 1`` (m/s; ``times`` the frames' nominal
+    times, 30 fps when None) and ``v0 = velocity_speed``: full where the character stands, a
+    quarter at ``v0``; 0 between two tracks."""
+    dt = np.full(layout.n - 1, 1.0 / 30.0) if times is None else np.maximum(np.diff(times), 1e-6)
+    speed = np.abs(np.diff(p0)) / dt
+    return np.where(layout.within, cfg.velocity * (cfg.velocity_speed / (speed + cfg.velocity_speed)) ** 2, 0.0)
 
 
 class _Linearized(NamedTuple):
@@ -741,32 +745,31 @@ class _Spatial:
         # Q = laplacian D2^T D2 + D1^T C D1 + anchor I per track (pentadiagonal; C the step
         # weights): the matrix of headings (times angle_weight) and of positions for fixed headings
         st, g = layout.stencil, layout.interior
-        sl = np.sqrt(cfg.laplacian)
+        sl, sa = np.sqrt(cfg.laplacian), np.sqrt(cfg.angle_weight)
         q = _BandGram(st, n, 2)(np.broadcast_to(sl * _D2, (m, 3)))
-        q[0] += cfg.anchor
-        # step rows (velocity): sv_g (a_{g+1} - a_g - rotated original step) at every link g,
-        # weighted by how still the root stands there (see _step_weights)
-        a = layout.links
+        # step rows sv_k (a_{k+1} - a_k - rotated original step) for k < n - 1, weighted by how
+        # still the root stands there (see _step_weights)
         self.sv = np.sqrt(_step_weights(layout, self.p0, times, cfg)) if cfg.velocity > 0 else None
-        sa = np.sqrt(cfg.angle_weight)
+        k = np.arange(n - 1)
         if self.sv is not None:
-            self.V0p = self.p0[a + 1] - self.p0[a]
-            q += _BandGram(np.column_stack([a, a + 1]), n, 2)(self.sv[:, None] * np.array([-1.0, 1.0]))
+            self.V0p = np.diff(self.p0)
+            q += _BandGram(np.column_stack([k, k + 1]), n, 2)(self.sv[:, None] * np.array([-1.0, 1.0]))
+        # the parts of the Gauss-Newton band (interleaved theta, z, x) that do not depend on the
+        # point: Q for z and for x; the heading Laplacians and steps; the anchors; and the
+        # heading-heading products of the rotated rows (|exp(i dtheta) L0p| = |L0p|).  The rest,
+        # heading with position, is added per point (residual).
+        g0 = np.zeros((7, 3 * n))
+        for d in range(3):
+            g0[3 * d, 1::3] = g0[3 * d, 2::3] = q[d]
+        q[0] += cfg.anchor
         self.q = q
-        # rows of J_w that do not depend on the point: heading Laplacians, heading steps, anchors
-        g0 = _BandGram(3 * st, 3 * n, 6)(np.broadcast_to(sl * sa * _D2, (m, 3)))
-        if self.sv is not None:
-            g0 += _BandGram(np.column_stack([3 * a, 3 * a + 3]), 3 * n, 6)(sa * self.sv[:, None] * np.array([-1.0, 1.0]))
+        g0 += _BandGram(3 * st, 3 * n, 6)(np.broadcast_to(sl * sa * _D2, (m, 3)))
         g0[0] += np.tile([cfg.anchor * cfg.angle_weight, cfg.anchor, cfg.anchor], n)
-        self._gram0 = g0
-        # the rotated-Laplacian rows (z or x stencil, theta of the frame) and the rotated step
-        # rows (z or x of the link's two frames, theta of its first; a fourth, zero entry pads
-        # them to the Laplacian rows' width)
-        cols = [np.column_stack([3 * st + 1, 3 * g]), np.column_stack([3 * st + 2, 3 * g])]
+        g0[0, 3 * g] += cfg.laplacian * np.abs(self.L0p) ** 2
         if self.sv is not None:
-            cols += [np.column_stack([3 * a + 1, 3 * a + 4, 3 * a, 3 * a]),
-                     np.column_stack([3 * a + 2, 3 * a + 5, 3 * a, 3 * a])]
-        self._gram_p = _BandGram(np.concatenate(cols), 3 * n, 6)
+            g0 += _BandGram(np.column_stack([3 * k, 3 * k + 3]), 3 * n, 6)(sa * self.sv[:, None] * np.array([-1.0, 1.0]))
+            g0[0, 3 * k] += self.sv**2 * np.abs(self.V0p) ** 2
+        self._gram0 = g0
         self._p_solver: _Banded | None = None
         self._pp_factor: _BandFactor | None = None  # positions-only Gauss-Newton (see _project)
 
@@ -790,11 +793,10 @@ class _Spatial:
         c = _Rows.pairs(con.gi, con.gj, s)
         if self._p_solver is None:
             self._p_solver = _Banded(self.q, c, self.layout.segments())
-        dth = (theta - self.theta0)[self.layout.interior]
-        lap = cfg.laplacian * (self.D2T @ ((np.exp(1j * dth) - 1.0) * self.L0p))
+        rot = np.exp(1j * (theta - self.theta0)) - 1.0
+        lap = cfg.laplacian * (self.D2T @ (rot[self.layout.interior] * self.L0p))
         if self.sv is not None:
-            a = self.layout.links
-            lap = lap + self.layout.d1t @ (self.sv**2 * (np.exp(1j * (theta - self.theta0)[a]) - 1.0) * self.V0p)
+            lap += _d1t(self.sv**2 * rot[:-1] * self.V0p)
         target = np.exp(1j * theta[con.gi]) * con.t_p
         rhs = lap + c.tdot(s * (target - (self.p0[con.gj] - self.p0[con.gi])), self.layout.n)
         if not np.any(rhs):
@@ -815,17 +817,17 @@ class _Spatial:
         n, g = lay.n, lay.interior
         dth = theta - self.theta0
         sl, sa, san = np.sqrt(cfg.laplacian), np.sqrt(cfg.angle_weight), np.sqrt(cfg.anchor)
-        w = np.exp(1j * dth[g]) * self.L0p
+        rot = np.exp(1j * dth)
+        w = rot[g] * self.L0p
         lp = self.D2 @ p - w
         dp = p - self.p0
         ra, rr, ri = sl * sa * (self.D2 @ theta - self.L0t), sl * lp.real, sl * lp.imag
         r_w = [ra, rr, ri, san * sa * dth, san * dp.real, san * dp.imag]
         sv = self.sv
         if sv is not None:  # step rows: heading steps, rotated position steps
-            a = lay.links
-            wv = np.exp(1j * dth[a]) * self.V0p
-            lv = lay.d1 @ p - wv
-            rvt, rvr, rvi = sa * sv * (lay.d1 @ dth), sv * lv.real, sv * lv.imag
+            wv = rot[:-1] * self.V0p
+            lv = np.diff(p) - wv
+            rvt, rvr, rvi = sa * sv * np.diff(dth), sv * lv.real, sv * lv.imag
             r_w += [rvt, rvr, rvi]
         r_w = np.concatenate(r_w)
         gi, gj, e = con.gi, con.gj, con.e8
@@ -850,11 +852,11 @@ class _Spatial:
         grad[1::3] = sl * (self.D2T @ rr) + cfg.anchor * dp.real
         grad[2::3] = sl * (self.D2T @ ri) + cfg.anchor * dp.imag
         if sv is not None:
-            d1t = lay.d1t
-            grad[0::3] += sa * (d1t @ (sv * rvt))
-            grad[3 * a] += sv * (wv.imag * rvr - wv.real * rvi)
-            grad[1::3] += d1t @ (sv * rvr)
-            grad[2::3] += d1t @ (sv * rvi)
+            gt = sa * _d1t(sv * rvt)
+            gt[:-1] += sv * (wv.imag * rvr - wv.real * rvi)
+            grad[0::3] += gt
+            grad[1::3] += _d1t(sv * rvr)
+            grad[2::3] += _d1t(sv * rvi)
         nc = len(gi)
         ic = np.arange(nc)
         rows = [ic, ic, ic + nc, ic + nc, ic + nc, ic + 2 * nc, ic + 2 * nc, ic + 2 * nc]
@@ -871,18 +873,28 @@ class _Spatial:
         j_c = _Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(r_c))
         grad += j_c.tdot(r_c, 3 * n)
         band = None
-        if gram:
-            c3 = np.broadcast_to(sl * _D2, (len(g), 3))
-            vals_w = [np.column_stack([c3, sl * w.imag]), np.column_stack([c3, -sl * w.real])]
-            if sv is not None:
-                z = np.zeros_like(sv)
-                vals_w += [np.column_stack([-sv, sv, sv * wv.imag, z]), np.column_stack([-sv, sv, -sv * wv.real, z])]
-            band = self._gram0 + self._gram_p(np.concatenate(vals_w))
+        if gram:  # the constant part plus heading-with-position products of the rotated rows
+            band = self._gram0.copy()
+            wi, wr = cfg.laplacian * w.imag, cfg.laplacian * w.real
+            # Laplacian row at g: D2 (1, -2, 1) on z / x of g - 1, g, g + 1, +-Im / Re w_g on theta_g
+            band[2, 3 * g - 2] += wi  # theta_g with z_{g-1}
+            band[1, 3 * g - 1] -= wr  # ... x_{g-1}
+            band[1, 3 * g] -= 2 * wi  # ... z_g
+            band[2, 3 * g] += 2 * wr  # ... x_g
+            band[4, 3 * g] += wi  # ... z_{g+1}
+            band[5, 3 * g] -= wr  # ... x_{g+1}
+            if sv is not None:  # step row at k: (-1, 1) on z / x of k, k + 1, +-Im / Re wv_k on theta_k
+                vi, vr = sv**2 * wv.imag, sv**2 * wv.real
+                ks = slice(0, 3 * (n - 1), 3)
+                band[1, ks] -= vi
+                band[4, ks] += vi
+                band[2, ks] += vr
+                band[5, ks] -= vr
         # rows nonlinear in theta: rotated Laplacians and Eq. 6 translation (diagonal in theta)
         h = np.zeros(n)
         h[g] += cfg.laplacian * np.real(np.conj(lp) * w)
         if sv is not None:
-            h[a] += sv**2 * np.real(np.conj(lv) * wv)
+            h[:-1] += sv**2 * np.real(np.conj(lv) * wv)
         np.add.at(h, gi, s6p**2 * np.real(np.conj(e6p) * v))
         return r_w, r_c, _Linearized(grad, band, j_c, h)
 
@@ -1024,15 +1036,17 @@ class _Temporal:
         self.layout, self.cfg, self.t0 = layout, cfg, t0
         n, m = layout.n, len(layout.interior)
         #: the rows of single tracks ``(rows, 3)`` frames and values, for reduced matrices
-        #: (:meth:`_eqp`): Laplacians, then the rate rows ``sr_g (d_{g+1} - d_g)`` (padded)
+        #: (:meth:`_eqp`): Laplacians, then the rate rows ``sr_k (d_{k+1} - d_k)``, k < n - 1
+        #: (padded; weight 0 between two tracks)
         frames, vals = layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3))
         self.sr = None
         if activity is not None and cfg.time_activity > 0:
-            a0 = cfg.activity_speed
-            self.sr = np.sqrt(cfg.time_activity) * activity / (activity + a0)  # (n_links,)
-            lk = layout.links
-            frames = np.concatenate([frames, np.column_stack([lk, lk + 1, lk + 1])])
-            vals = np.concatenate([vals, np.column_stack([-self.sr, self.sr, np.zeros_like(self.sr)])])
+            sr = np.zeros(n - 1)
+            sr[layout.links] = np.sqrt(cfg.time_activity) * activity / (activity + cfg.activity_speed)
+            k = np.arange(n - 1)
+            frames = np.concatenate([frames, np.column_stack([k, k + 1, k + 1])])
+            vals = np.concatenate([vals, np.column_stack([-sr, sr, np.zeros(n - 1)])])
+            self.sr = sr
         self._rows = (frames, vals)
         s = np.sqrt(cfg.eq7_time * con.weight)
         self.c = _Rows.pairs(con.gj, con.gi, s)  # s (d_i - d_j)
@@ -1046,7 +1060,7 @@ class _Temporal:
         lay, cfg = self.layout, self.cfg
         out = cfg.time_laplacian * (lay.d2t @ (lay.d2 @ d)) + cfg.time_anchor * d + self.c.tdot(self.c.dot(d), lay.n)
         if self.sr is not None:
-            out += lay.d1t @ (self.sr**2 * (lay.d1 @ d))
+            out += _d1t(self.sr**2 * np.diff(d))
         return out
 
     def steps(self, d: np.ndarray) -> np.ndarray:
