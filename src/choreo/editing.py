@@ -483,9 +483,12 @@ class _BandFactor:
 
     ``A`` (lower band ``(bw + 1, N)``, block-diagonal over ``segments``) with the unknowns
     ``iface`` (sorted) eliminated last: ``l`` the banded Cholesky factor of ``A_RR`` (``A`` with
-    the interface rows and columns cleared and a unit diagonal there), ``w`` ``= L_R^-1 A_RI``
-    ``(N, k)`` and ``base = A_II - W^T W``.  Raises ``numpy.linalg.LinAlgError`` when ``A_RR`` is
-    not positive definite.
+    the interface rows and columns cleared and a unit diagonal there), ``W = L_R^-1 A_RI`` and
+    ``base = A_II - W^T W``.  ``W`` is block-diagonal by segment (a segment's interface columns
+    are nonzero from the first of them to the segment's end), so it is kept as ``blocks``
+    ``(st, b, c0, c1, W_s)``: rows ``st:b``, columns ``c0:c1`` (a scene of 20 characters with
+    60,000 frames and 70 interactions: 30 MB instead of a dense 640 MB).  Raises
+    ``numpy.linalg.LinAlgError`` when ``A_RR`` is not positive definite.
     """
 
     def __init__(self, ab: np.ndarray, iface: np.ndarray, segments: Sequence[tuple[int, int]]) -> None:
@@ -504,20 +507,22 @@ class _BandFactor:
         self.l, info = dpbtrf(band, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
-        self.w = np.zeros((N, k))
+        self.blocks: list[tuple[int, int, int, int, np.ndarray]] = []
         self.base = np.zeros((k, k))
         if not k:
             return
-        # A's columns at the interface from the band: rows iface + d, |d| <= bw
-        off = np.arange(-bw, bw + 1)[:, None]
-        nb = iface[None, :] + off
+        # A's columns at the interface from the band: rows iface + d, |d| <= bw, column by column
+        off = np.arange(-bw, bw + 1)[None, :]
+        nb = iface[:, None] + off
         ok = (nb >= 0) & (nb < N)
-        col = np.broadcast_to(np.arange(k), nb.shape)[ok]
-        vals = ab[np.broadcast_to(np.abs(off), nb.shape)[ok], np.minimum(nb, iface[None, :])[ok]]
-        a_ri = np.zeros((N, k))
-        a_ri[nb[ok], col] = vals
-        a_ii = a_ri[iface]
-        a_ri[iface] = 0.0
+        col = np.broadcast_to(np.arange(k)[:, None], nb.shape)[ok]
+        row = nb[ok]
+        vals = ab[np.broadcast_to(np.abs(off), nb.shape)[ok], np.minimum(nb, iface[:, None])[ok]]
+        at = np.searchsorted(iface, row)
+        in_i = (at < k) & (iface[np.minimum(at, k - 1)] == row)
+        a_ii = np.zeros((k, k))
+        a_ii[at[in_i], col[in_i]] = vals[in_i]
+        row, col, vals = row[~in_i], col[~in_i], vals[~in_i]  # A_RI's entries, by column
         bounds = np.asarray(segments, int).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
         # clusters of interface unknowns within a band of one another (one frame's dofs): W's
@@ -525,18 +530,24 @@ class _BandFactor:
         new = np.ones(k, bool)
         new[1:] = (np.diff(iface) > bw) | (np.diff(owner) != 0)
         first = np.flatnonzero(new)
-        w = self.w
-        for c0, c1 in zip(first, np.append(first[1:], k)):
-            b = bounds[owner[c0], 1]
-            st = max(bounds[owner[c0], 0], int(iface[c0]) - bw)
-            w[st:b, c0:c1], _ = dtbtrs(self.l[:, st:b], a_ri[st:b, c0:c1], uplo="L")
+        ends = np.append(first[1:], k)
         wtw = np.zeros((k, k))
         for sg in np.unique(owner):
             cols = np.flatnonzero(owner == sg)
-            c0, c1 = int(cols[0]), int(cols[-1]) + 1  # a segment's interface columns are consecutive
-            st = max(bounds[sg, 0], int(iface[c0]) - bw)
-            ws = w[st:bounds[sg, 1], c0:c1]
-            wtw[c0:c1, c0:c1] = ws.T @ ws
+            c0s, c1s = int(cols[0]), int(cols[-1]) + 1  # a segment's interface columns are consecutive
+            lo, b = int(bounds[sg, 0]), int(bounds[sg, 1])
+            st = max(lo, int(iface[c0s]) - bw)
+            w = np.zeros((b - st, c1s - c0s))
+            for c0, c1 in zip(first[(first >= c0s) & (first < c1s)], ends[(first >= c0s) & (first < c1s)]):
+                cst = max(lo, int(iface[c0]) - bw)
+                e0, e1 = np.searchsorted(col, [c0, c1])
+                r, c, v = row[e0:e1], col[e0:e1], vals[e0:e1]
+                keep = (r >= cst) & (r < b)  # entries outside the segment are zeros of the band
+                rhs = np.zeros((b - cst, c1 - c0))
+                rhs[r[keep] - cst, c[keep] - c0] = v[keep]
+                w[cst - st:, c0 - c0s:c1 - c0s], _ = dtbtrs(self.l[:, cst:b], rhs, uplo="L")
+            self.blocks.append((st, b, c0s, c1s, w))
+            wtw[c0s:c1s, c0s:c1s] = w.T @ w
         self.base = a_ii - wtw
 
 
@@ -587,8 +598,13 @@ class _Banded:
             b_r = b2.copy()
             b_r[f.iface] = 0.0
             y, _ = dtbtrs(f.l, b_r, uplo="L")
-            x_i = cho_solve(self.schur, b2[f.iface] - f.w.T @ y, check_finite=False)
-            x, _ = dtbtrs(f.l, y - f.w @ x_i, uplo="L", trans="T")
+            r = b2[f.iface].copy()
+            for st, end, c0, c1, w in f.blocks:
+                r[c0:c1] -= w.T @ y[st:end]
+            x_i = cho_solve(self.schur, r, check_finite=False)
+            for st, end, c0, c1, w in f.blocks:
+                y[st:end] -= w @ x_i[c0:c1]
+            x, _ = dtbtrs(f.l, y, uplo="L", trans="T")
             x[f.iface] = x_i
         return x if b.ndim == 2 else x[:, 0]
 
