@@ -1051,9 +1051,8 @@ class _Temporal:
                  activity: np.ndarray | None = None) -> None:
         self.layout, self.cfg, self.t0 = layout, cfg, t0
         n, m = layout.n, len(layout.interior)
-        #: the rows of single tracks ``(rows, 3)`` frames and values, for reduced matrices
-        #: (:meth:`_eqp`): Laplacians, then the rate rows ``sr_k (d_{k+1} - d_k)``, k < n - 1
-        #: (padded; weight 0 between two tracks)
+        # the rows of single tracks ``(rows, 3)``, frames and values: Laplacians, then the rate
+        # rows ``sr_k (d_{k+1} - d_k)`` for k < n - 1 (padded; weight 0 between two tracks)
         frames, vals = layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3))
         self.sr = None
         if activity is not None and cfg.time_activity > 0:
@@ -1063,7 +1062,10 @@ class _Temporal:
             frames = np.concatenate([frames, np.column_stack([k, k + 1, k + 1])])
             vals = np.concatenate([vals, np.column_stack([-sr, sr, np.zeros(n - 1)])])
             self.sr = sr
-        self._rows = (frames, vals)
+        #: lower band ``(3, n)`` of their normal matrix, anchor included: ``M`` of :meth:`_m`
+        #: without ``C^T C``, and reduced to groups in :meth:`_eqp`
+        self._band = _BandGram(frames, n, 2)(vals)
+        self._band[0] += cfg.time_anchor
         s = np.sqrt(cfg.eq7_time * con.weight)
         self.c = _Rows.pairs(con.gj, con.gi, s)  # s (d_i - d_j)
         self.rhs = self.c.tdot(-s * (t0[con.gi] - t0[con.gj]), n)  # rows s (d_i - d_j) = -s (t~_i - t~_j)
@@ -1073,10 +1075,11 @@ class _Temporal:
 
     def _m(self, d: np.ndarray) -> np.ndarray:
         """The normal matrix ``time_laplacian D2^T D2 + D1^T S^2 D1 + time_anchor I + C^T C`` times ``d``."""
-        lay, cfg = self.layout, self.cfg
-        out = cfg.time_laplacian * (lay.d2t @ (lay.d2 @ d)) + cfg.time_anchor * d + self.c.tdot(self.c.dot(d), lay.n)
-        if self.sr is not None:
-            out += _d1t(self.sr**2 * np.diff(d))
+        mb = self._band
+        out = mb[0] * d + self.c.tdot(self.c.dot(d), self.layout.n)
+        for e in (1, 2):  # the band's off-diagonals, both triangles
+            out[e:] += mb[e, :-e] * d[:-e]
+            out[:-e] += mb[e, :-e] * d[e:]
         return out
 
     def steps(self, d: np.ndarray) -> np.ndarray:
@@ -1099,9 +1102,18 @@ class _Temporal:
         first = np.flatnonzero(~joined)
         offset = cum - cum[first[group]]
         k = len(first)
-        frames, vals = self._rows
-        ab = _BandGram(group[frames], k, 2)(vals)
-        ab[0] += np.bincount(group, minlength=k) * self.cfg.time_anchor
+        # Z^T M Z from M's band: entry (c + e, c) joins groups (group[c + e], group[c]), at most
+        # e apart; within one group it lands on the diagonal twice (both triangles)
+        mb = self._band
+        ab = np.zeros((3, k))
+        ab[0] = np.bincount(group, weights=mb[0], minlength=k)
+        for e in (1, 2):
+            gc = group[:-e]
+            dg = group[e:] - gc
+            w = mb[e, :-e]
+            ab[0] += np.bincount(gc, weights=np.where(dg == 0, 2.0 * w, 0.0), minlength=k)
+            for f in range(1, e + 1):
+                ab[f] += np.bincount(gc, weights=np.where(dg == f, w, 0.0), minlength=k)
         bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
         solver = _Banded(ab, self.c.remap(group), list(zip(bounds[:-1], bounds[1:])))  # C Z
         rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)
