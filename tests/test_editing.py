@@ -546,3 +546,16 @@ def test_edit_reports_how_far_planted_feet_slide():
     assert res.after.position[0] < 0.01
     assert res.foot_slide < 0.01 and res.foot_slide_share == 0.0
     assert res.metrics()["foot_slide"] == res.foot_slide
+
+
+def test_tracks_too_short_for_a_second_difference_are_edited():
+    # one- and two-frame tracks have no interior frame (no Laplacian row at all): still edited
+    a = Track("a", np.array([[0.0, 0.0, 0.0]]), np.array([0.0]))
+    b = Track("b", np.array([[1.0, 0.0, 0.0]]), np.array([0.0]))
+    res = edit([a, b], [Interaction(0, 0, 1, 0, (2.0, 0.0, 0.0))])
+    assert res.after.position[0] < 1e-6
+    np.testing.assert_allclose([res.ground[0][0, 0], res.ground[1][0, 0]], [-0.5, 1.5], atol=1e-6)
+    c, d = walker("c", 0.0, 2, t0=0.5), walker("d", 1.0, 2)
+    res = edit([c, d], [Interaction(0, 1, 1, 1, (1.0, 0.0, 0.0))])
+    assert res.after.time[0] < 1e-6
+    assert all(np.diff(t).min() >= EditConfig().min_step - 1e-12 for t in res.times)

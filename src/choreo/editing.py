@@ -439,7 +439,8 @@ class _BandGram:
 
     def __call__(self, vals: np.ndarray) -> np.ndarray:
         w = (vals[:, self.a] * vals[:, self.b] * self.factor).ravel()
-        return np.bincount(self.index, weights=w, minlength=(self.u + 1) * self.n).reshape(self.u + 1, self.n)
+        out = np.bincount(self.index, weights=w, minlength=(self.u + 1) * self.n)
+        return out.astype(float, copy=False).reshape(self.u + 1, self.n)  # (bincount of nothing is int)
 
 
 class _Rows(NamedTuple):
@@ -475,7 +476,7 @@ def _scatter(index: np.ndarray, w: np.ndarray, n: int) -> np.ndarray:
     """``out[index[e]] += w[e]`` into zeros ``(n,)`` (real or complex ``w``)."""
     if np.iscomplexobj(w):
         return np.bincount(index, w.real, n) + 1j * np.bincount(index, w.imag, n)
-    return np.bincount(index, w, n)
+    return np.bincount(index, w, n).astype(float, copy=False)  # (bincount of nothing is int)
 
 
 class _BandFactor:
