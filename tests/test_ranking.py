@@ -145,8 +145,20 @@ def test_plausibility_normalizes_by_median_of_positive_values():
             + w.diversity * np.array([0, 1, 0.0]))
     assert P == pytest.approx(want)
     assert r.metric_scales["collision"] == 6.0 and r.metric_scales["temporal_energy"] == 1.0
-    # the paper's defaults, written beside their source
-    assert w.vector().tolist() == [2.0, 0.5, 2.0, 0.5, 3.0, 1.0, 0.0]
+    # the paper's defaults, written beside their source; then ours (sliding), off
+    assert w.vector().tolist() == [2.0, 0.5, 2.0, 0.5, 3.0, 1.0, 0.0, 0.0]
+
+
+def test_sliding_weight_ranks_gliding_scenes_down_and_is_off_by_default():
+    base = {name: np.zeros(3) for name in R.METRICS}
+    with_slide = dict(base, foot_slide_share=np.array([0.2, 0.0, 0.05]))  # median of positives 0.125
+    plain, slid = Ranker(three_scenes(base), A4), Ranker(three_scenes(with_slide), A4)
+    assert slid.plausibility() == pytest.approx(plain.plausibility())  # default: the paper's P
+    w = PlausibilityWeights.parse("sliding=2")
+    assert slid.plausibility(w) - plain.plausibility() == pytest.approx(2.0 * np.array([1.6, 0.0, 0.4]))
+    assert slid.rank("quality", top=3, weights=w).top_ids[-1] == "a"  # the gliding one last
+    with pytest.raises(ValueError, match="foot_slide_share"):
+        plain.plausibility(w)
 
 
 def test_prior_is_positive_normalized_and_ignores_a_common_scale():
@@ -437,6 +449,8 @@ def test_real_candidates_adapter(real_candidates):
     for name in R.METRICS:
         assert np.all(np.isfinite(cands.metrics[name])) and np.all(cands.metrics[name] >= 0)
     assert cands.metrics["spatial_energy"].max() > 0  # the candidates were edited
+    share = cands.metrics["foot_slide_share"]  # read from summary.json for the sliding weight
+    assert share.shape == (200,) and np.all((share >= 0) & (share <= 1))
     assert set(cands.clip_verbs[c] for c in np.unique(cands.node_clips[cands.node_clips >= 0])) == {"punch"}
 
 

@@ -1,7 +1,7 @@
 """Scene ranking (paper §5): plausibility prior, scene distance (Eq. 9-10), PageRank and DivRank.
 
-A :class:`CandidateSet` holds ``n`` candidate scenes of one event graph as plain arrays (the
-contract in ``notes/ranking-contract.md``): the database clip chosen at every event node and
+A :class:`CandidateSet` holds ``n`` candidate scenes of one event graph as plain arrays (see
+:class:`CandidateSet`): the database clip chosen at every event node and
 participant slot, the connecting path chosen on every event edge, and per-candidate metrics of
 motion editing.  :class:`Ranker` turns it, once, into an ``(n, n)`` scene distance matrix, the
 sparse similarity graph and the normalized metric columns; ranking again with new weights then
@@ -17,6 +17,7 @@ repetitions), so P is read as a cost and the best scene has the smallest P::
       + w_col * m_col                  (P_col: interpenetration between characters)
       + w_div * m_div                  (P_div: repeated use of one database clip in the scene)
       - w_pref * pref                  (P_pref: mean user preference of the scene's clips)
+      + w_slide * m_slide              (ours, off by default: planted feet sliding after editing)
 
 Raw metrics have units (m^2, s^2, m, s, frames, counts) and the paper's weights (2.0, 0.5, 2.0,
 0.5, 3.0, 1.0, 0.0) only mean something once the metrics are on one scale.  Each metric ``m_k``
@@ -291,7 +292,8 @@ def candidates_from_generate(out_dir: str | os.PathLike, paths, db=None, w_angle
       Eq. 3 weight that puts radians on the metre scale) + mean Eq. 8 distance (m), after editing;
     * ``residual_temporal``: mean Eq. 7 time residual (s) after editing;
     * ``collision``: interpenetrating (frame, character pair) count after editing;
-    * ``closure`` (extra): the largest Eq. 3 cycle closure error after selection.
+    * ``closure`` (extra): the largest Eq. 3 cycle closure error after selection;
+    * ``foot_slide_share`` (extra, when every candidate has it): planted feet sliding after editing.
     """
     from . import synthesis
 
@@ -323,6 +325,8 @@ def candidates_from_generate(out_dir: str | os.PathLike, paths, db=None, w_angle
         cols["residual_temporal"][i] = res["eq7_time"]["mean"]
         cols["collision"][i] = m.get("interpenetration_frames", 0)
         cols["closure"][i] = max(m.get("closure") or [0.0])
+    if result.metrics and all("foot_slide_share" in m for m in result.metrics):
+        cols["foot_slide_share"] = np.array([m["foot_slide_share"] for m in result.metrics], dtype=float)
     verbs = names_ = None
     if db is not None:
         if getattr(db, "key", result.database_key) != result.database_key:
@@ -346,6 +350,10 @@ class PlausibilityWeights:
     collision: float = 3.0  # P_col (§5)
     diversity: float = 1.0  # P_div, repeated clips in one scene (§5)
     preference: float = 0.0  # P_pref, user preference (§5)
+    #: Not the paper's, 0 by default: planted feet's sliding share after editing (the metric
+    #: ``foot_slide_share``, :func:`choreo.editing.foot_slide`), for re-ranking away from scenes
+    #: whose characters glide (``choreo rank DIR --weights sliding=2``).
+    sliding: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -354,7 +362,7 @@ class PlausibilityWeights:
                 raise ValueError(f"PlausibilityWeights.{f.name} must be a finite number >= 0, got {v!r}")
 
     def vector(self) -> np.ndarray:
-        """``(7,)`` the weights in :meth:`names` order."""
+        """``(8,)`` the weights in :meth:`names` order."""
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
 
     @classmethod
@@ -640,6 +648,7 @@ METRIC_FLOORS = {
     "residual_spatial": 1e-3,  # m (1 mm; radians enter as 1.12 rad = 1 m, Eq. 3)
     "residual_temporal": 1e-3,  # s (1 ms, 1/33 of a frame)
     "collision": 1.0,  # interpenetrating (frame, pair) counts
+    "foot_slide_share": 0.01,  # share of planted foot-steps sliding (1 %)
     "diversity": 1.0,  # repeated clips
 }
 
@@ -955,6 +964,11 @@ class Ranker:
         cols.append(col)
         self.metric_columns = np.stack(cols, axis=1)  # (n, 6), METRICS + diversity, normalized
         self.metric_columns.setflags(write=False)
+        #: ``(n,)`` normalized ``foot_slide_share`` for the sliding weight, None when the set lacks it
+        self.slide_column = None
+        if "foot_slide_share" in cands.metrics:
+            self.slide_column, scales["foot_slide_share"] = normalize_metric(
+                cands.metrics["foot_slide_share"], floors.get("foot_slide_share", 0.0))
         self.metric_scales = scales
         self._labels: dict[int, np.ndarray] = {}
         self._walk_cache: dict[float, Any] = {}
@@ -996,6 +1010,11 @@ class Ranker:
         """``(n,)`` P, the plausibility cost (lower is better; module docstring)."""
         w = weights.vector()
         P = self.metric_columns @ w[:6]
+        if weights.sliding:
+            if self.slide_column is None:
+                raise ValueError("weights: sliding needs the candidates' foot_slide_share metric, which this "
+                                 "set lacks (generated before it was measured?); regenerate, or leave sliding at 0")
+            P = P + weights.sliding * self.slide_column
         if w[6] != 0 and preferences:
             score = self.preference_scores(preferences)
             nc = self.cands.node_clips.reshape(self.cands.n, -1)
