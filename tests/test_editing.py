@@ -480,6 +480,10 @@ def test_bad_input_is_reported_with_its_place():
         Track("C", a.ground, a.times, np.zeros((30, 20, 3)))
     with pytest.raises(ValueError, match="EditConfig.anchor must be > 0"):
         EditConfig(anchor=0.0)
+    with pytest.raises(ValueError, match="EditConfig.velocity must be >= 0"):
+        EditConfig(velocity=float("nan"))
+    with pytest.raises(ValueError, match="EditConfig.activity_speed must be > 0"):
+        EditConfig(activity_speed=0.0)
 
 
 # --------------------------------------------------------------------------- size
