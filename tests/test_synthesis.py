@@ -302,9 +302,9 @@ def test_editing_removes_what_selection_left(generated):
 
 
 def test_editing_keeps_planted_feet_planted(generated):
-    # editing closes metres of mismatch; a standing character must not glide to do it (measured
-    # at 1,000 samples a cycle: movie 9 %, payback 6 %, the rest under 2 % of planted foot-steps
-    # slide faster than 0.3 m/s; 40 % and 25 % with the Laplacian alone)
+    # editing closes metres of mismatch; characters must not glide to do it (measured at 1,000
+    # samples a cycle: movie 6 %, payback 1.3 %, the rest under 0.5 % of planted foot-steps slide
+    # faster than 0.3 m/s; 40 % and 25 % with the Laplacian alone)
     _, result, _, _, _ = generated
     share = np.array([m["foot_slide_share"] for m in result.metrics])
     speed = np.array([m["foot_slide"] for m in result.metrics])

@@ -33,17 +33,23 @@ link ``k`` of a track, and the heading's) as it was in the character's own frame
 step is exactly what feet planted on the floor slide by, and the Laplacian alone does not see
 it (a steady change of speed has no second difference).  Their weight is
 ``c_k = velocity * (velocity_speed / (s_k + velocity_speed))^2`` with ``s_k`` the assembled
-root's speed over the link (m/s): full where the character stands, 1/25 at a 1.2 m/s walk, so
-a mismatch goes into walking, turning and rigid moves of whole stretches (which change no
-step) rather than into a standing character gliding.  Measured on 30 candidates of each
-example (planted feet: toes and ankles within 5 cm of their lowest and slower than 0.2 m/s as
-assembled), the share of planted-foot frames sliding faster than 0.3 m/s after editing fell
-from 7.5 / 2.5 / 22.9 / 40.8 % to 0.8 / 0.4 / 6.5 / 11.8 % (three_people / tournament /
-payback / movie) with residuals unchanged; the Laplacian energy rose up to 2x, editing time
-the same.  A point load on a walker now spreads over several seconds (``sqrt(c / anchor)``
-frames) instead of ``1.41 (laplacian / anchor)^(1/4) = 45``.  Interaction constraints are *soft*: heavily
-weighted rows, not hard KKT constraints, so contradictory constraints still give an answer
-(with residuals reported).  Both characters of an interaction move.
+root's speed over the link (m/s): full where the character stands, 2/3 at a 1.2 m/s walk, a
+quarter at 5 m/s.  Every step is kept, a standing character's most, so a mismatch is spread
+thinly over the stretch between constraints and goes into turning and rigid moves of whole
+stretches (which change no step) rather than into a few frames of gliding.  Measured on 30
+candidates of each example (planted feet: toes and ankles within 5 cm of their lowest and
+slower than 0.2 m/s as assembled), the share of planted-foot frames sliding faster than 0.3 m/s
+after editing fell from 7.5 / 2.5 / 22.9 / 40.8 % to 0.3 / 0.0 / 1.5 / 8.3 % (three_people /
+tournament / payback / movie) with residuals unchanged and the Laplacian energy lower too
+(0.1-0.7x); ``velocity_speed = 0.3`` (standing characters only: 1/25 at a walk) gave 0.5 / 0.4 /
+6.1 / 9.3 % and up to twice the Laplacian energy, ``velocity`` 0.5-2 the same shares.  So a
+correction is no longer local: a point load on a walker moves the whole stretch between
+constraints a little (where the Laplacian alone bent ``1.41 (laplacian / anchor)^(1/4) = 45``
+frames).
+
+Interaction constraints are *soft*: heavily weighted rows, not hard KKT constraints, so
+contradictory constraints still give an answer (with residuals reported).  Both characters of
+an interaction move.
 
 Eq. 8 moves body parts rigidly with their root: part ``m`` of ``i`` at frame ``k`` is
 ``b = exp(i (theta - ~theta)) (~b - ~p) + p`` on the floor, its height unchanged, with ``~b``
@@ -222,7 +228,7 @@ class EditConfig:
     angle_weight: float = 1.12**2  # m^2 per rad^2 for heading terms: Eq. 3's w_a = 1.12 (m per rad), squared
     anchor: float = 1e-6  # weak anchor per m^2 of displacement at every frame; falloff ~1.41 (1e6)^(1/4) = 45 frames
     velocity: float = 1.0  # own-frame step preservation per m^2 (per frame) where the root stands still (sliding)
-    velocity_speed: float = 0.3  # m/s; a frame moving at this root speed has a quarter of that weight
+    velocity_speed: float = 5.0  # m/s; a frame whose root moves this fast has a quarter of that weight
     eq6_position: float = 100.0  # Eq. 6 translation rows, per m^2
     eq6_angle: float = 100.0  # Eq. 6 rotation rows, per rad^2
     eq8_distance: float = 100.0  # Eq. 8 end-effector distance rows, per m^2
