@@ -227,7 +227,7 @@ class EditConfig:
     laplacian: float = 1.0  # shape (Laplacian) preservation, per m^2 of second-difference change
     angle_weight: float = 1.12**2  # m^2 per rad^2 for heading terms: Eq. 3's w_a = 1.12 (m per rad), squared
     anchor: float = 1e-6  # weak anchor per m^2 of displacement at every frame; falloff ~1.41 (1e6)^(1/4) = 45 frames
-    velocity: float = 1.0  # own-frame step preservation per m^2 (per frame) where the root stands still (sliding)
+    velocity: float = 1.0  # own-frame step preservation per m^2 (per frame), full where the root stands (sliding)
     velocity_speed: float = 5.0  # m/s; a frame whose root moves this fast has a quarter of that weight
     eq6_position: float = 100.0  # Eq. 6 translation rows, per m^2
     eq6_angle: float = 100.0  # Eq. 6 rotation rows, per rad^2
@@ -373,8 +373,10 @@ class _Layout:
         self.owner = np.repeat(np.arange(len(sizes)), sizes)
         self.local = np.arange(self.n) - self.starts[self.owner]
         self.interior = np.flatnonzero((self.local >= 1) & (self.local <= sizes[self.owner] - 2))
+        #: ``(n - 1,)`` bool: frames ``k`` and ``k + 1`` belong to one track (``k`` is a link)
+        self.within = self.owner[:-1] == self.owner[1:]
         #: link g joins frames g and g + 1 of the same track
-        self.links = np.flatnonzero(self.owner[:-1] == self.owner[1:]) if self.n > 1 else np.zeros(0, int)
+        self.links = np.flatnonzero(self.within)
         #: frames of each interior frame's second difference, ``(m, 3)``
         self.stencil = self.interior[:, None] + np.arange(-1, 2)
 
@@ -389,11 +391,6 @@ class _Layout:
     def d2t(self) -> sp.csr_matrix:
         """``d2`` transposed (for products with interior-frame vectors)."""
         return self.d2.T.tocsr()
-
-    @cached_property
-    def within(self) -> np.ndarray:
-        """``(n - 1,)`` bool: frames ``k`` and ``k + 1`` belong to one track (``k`` is a link)."""
-        return self.owner[:-1] == self.owner[1:]
 
     def segments(self, dof: int = 1, interleaved: bool = True) -> list[tuple[int, int]]:
         """Each track's range of unknowns when every frame has ``dof`` of them: ``dof``
@@ -545,7 +542,8 @@ class _BandFactor:
             lo, b = int(bounds[sg, 0]), int(bounds[sg, 1])
             st = max(lo, int(iface[c0s]) - bw)
             w = np.zeros((b - st, c1s - c0s))
-            for c0, c1 in zip(first[(first >= c0s) & (first < c1s)], ends[(first >= c0s) & (first < c1s)]):
+            mine = (first >= c0s) & (first < c1s)  # the segment's clusters
+            for c0, c1 in zip(first[mine], ends[mine]):
                 cst = max(lo, int(iface[c0]) - bw)
                 e0, e1 = np.searchsorted(col, [c0, c1])
                 r, c, v = row[e0:e1], col[e0:e1], vals[e0:e1]
@@ -750,7 +748,7 @@ class _Spatial:
 
     In the joint problem the unknowns of frame ``g`` are ``3 g + (0, 1, 2)`` = ``(theta, z, x)``,
     so the rows of single tracks (Laplacians, anchors) give a banded normal matrix (band 6) and
-    the interaction rows are a few dense rows on top (:class:`_Banded`).
+    the interaction rows are a few sparse rows on top (:class:`_Banded`).
     """
 
     def __init__(self, layout: _Layout, ground: np.ndarray, con: _Constraints, cfg: EditConfig,
@@ -1061,14 +1059,12 @@ class _Temporal:
         # the rows of single tracks ``(rows, 3)``, frames and values: Laplacians, then the rate
         # rows ``sr_k (d_{k+1} - d_k)`` for k < n - 1 (padded; weight 0 between two tracks)
         frames, vals = layout.stencil, np.broadcast_to(np.sqrt(cfg.time_laplacian) * _D2, (m, 3))
-        self.sr = None
         if activity is not None and cfg.time_activity > 0:
             sr = np.zeros(n - 1)
             sr[layout.links] = np.sqrt(cfg.time_activity) * activity / (activity + cfg.activity_speed)
             k = np.arange(n - 1)
             frames = np.concatenate([frames, np.column_stack([k, k + 1, k + 1])])
             vals = np.concatenate([vals, np.column_stack([-sr, sr, np.zeros(n - 1)])])
-            self.sr = sr
         #: lower band ``(3, n)`` of their normal matrix, anchor included: ``M`` of :meth:`_m`
         #: without ``C^T C``, and reduced to groups in :meth:`_eqp`
         self._band = _BandGram(frames, n, 2)(vals)
