@@ -162,7 +162,8 @@ def test_passive_attacks():
 def test_pronouns():
     assert events("Mike punches Tom. Mike kicks him.")[1] == ("kick", ("Mike",), ("Tom",), {})
     assert events("Mike punches Tom. Tom kicks him.")[1] == ("kick", ("Tom",), ("Mike",), {})
-    assert events("John and David shake hands. Mike punches them.")[1] == ("punch", ("Mike",), ("John", "David"), {})
+    assert events("John and David shake hands. Mike punches them.")[1:] == [("punch", ("Mike",), ("John",), {}),
+                                                                            ("punch", ("Mike",), ("David",), {})]
     assert events("John and David shake hands. They bow.")[1] == ("bow", ("John", "David"), (), {})
     assert events("Mike punches Tom. Tom falls. Mike raises his hands. John comforts him.")[-1] == \
         ("comfort", ("John",), ("Mike",), {})
@@ -198,7 +199,22 @@ def test_everyone_and_groups():
     scene = parse("Mike, Tom and John bow. Everyone waves.")
     assert scene.events[0].subjects == ("Mike", "Tom", "John")
     assert scene.events[1].subjects == ("Mike", "Tom", "John")
-    assert events("Mike punches Tom and John.") == [("punch", ("Mike",), ("Tom", "John"), {})]
+
+
+
+def test_two_person_verbs_are_split_into_pairs():
+    # the clips of a two-person verb are captured pairs: one attacker and one character hit
+    assert events("Mike punches Tom and John.") == [("punch", ("Mike",), ("Tom",), {}),
+                                                    ("punch", ("Mike",), ("John",), {})]
+    # a knock-down is the last blow a character takes: the earlier ones keep their other phrases
+    assert events("Mike and John kick Tom hard in the stomach.") == [
+        ("kick", ("Mike",), ("Tom",), {"body_part": "stomach"}),
+        ("kick", ("John",), ("Tom",), {"body_part": "stomach", "strength": "high"})]
+    assert events("Mike punches Tom and John. Tom and John fall.") == [("punch", ("Mike",), ("Tom",), {"strength": "high"}),
+                                                              ("punch", ("Mike",), ("John",), {"strength": "high"})]
+    assert events("Mike punches.") == [("punch", ("Mike",), (), {})]  # a punch in the air
+    parsed = script_to_spec("Mike bows. Mike punches Tom and John. Tom waves.")
+    assert parsed.event_sentences == (1, 2, 2, 3)
 
 
 def test_catching_completes_the_throw():

@@ -264,7 +264,21 @@ def test_one_person_verb_given_objects():
 def test_symmetric_verb_lists_everyone_as_subjects():
     one(ev("  - {verb: shake_hands, subjects: [Mike], objects: [John]}\n"), "events[0].objects",
         "both 'active'")
-    one(ev("  - {verb: shake_hands, subjects: [Mike]}\n"), "events[0].subjects", "two or more subjects")
+    one(ev("  - {verb: shake_hands, subjects: [Mike]}\n"), "events[0].subjects", "two characters together",
+        "list both")
+    one(ev("  - {verb: shake_hands, subjects: [Mike, John, David]}\n"), "events[0].subjects", "3 subjects",
+        "one event per pair")
+
+
+def test_two_person_verb_with_objects_takes_one_subject_and_one_object():
+    # the database's clips of a two-person verb are captured pairs: generate could not play
+    # two attackers on one character, so spec check refuses it and lists the pairs to write
+    p = one(ev("  - {verb: punch, subjects: [Mike, John], objects: [David]}\n"), "events[0]",
+            "done in pairs", "2 subjects and 1 object",
+            "{subjects: [Mike], objects: [David]}, then {subjects: [John], objects: [David]}")
+    assert p.line == 3
+    one(ev("  - {verb: kick, subjects: [Mike], objects: [David, John]}\n"), "events[0]", "1 subject and 2 objects")
+    assert check(ev("  - {verb: punch, subjects: [Mike, John]}\n"))[1] == []  # two punching the air
 
 
 def test_pair_verb_without_responsive_clips():

@@ -247,8 +247,21 @@ events:
   - {id: final_bow, verb: bow, subjects: [David]}
 """
 
+#: Two-person verbs without objects: each subject plays the active half of a captured pair
+#: alone (a punch in the air, two sparring kicks), beside a pair event.
+IN_THE_AIR = """
+name: in_the_air
+characters: [Ann, Ben]
+events:
+  - {id: shadow, verb: punch, subjects: [Ann]}
+  - {id: toss, verb: throw, subjects: [Ben]}
+  - {id: greet, verb: bow, subjects: [Ann, Ben]}
+  - {id: spar, verb: kick, subjects: [Ann, Ben]}
+  - {id: jab, verb: punch, subjects: [Ben], objects: [Ann]}
+"""
+
 SCENES = {**{name: EXAMPLES / f"{name}.yaml" for name in ("three_people", "payback", "tournament", "movie")},
-          "three_playable": THREE_PLAYABLE, "trio": TRIO}
+          "three_playable": THREE_PLAYABLE, "trio": TRIO, "in_the_air": IN_THE_AIR}
 
 
 @pytest.fixture(scope="module", params=sorted(SCENES))

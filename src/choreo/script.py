@@ -64,6 +64,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .annotations import VERBS
 from .spec import IDLE, Problem, Scene, Vocabulary, check_spec
 
 __all__ = ["VERB_FORMS", "STYLE_WORDS", "STRENGTH_WORDS", "Sentence", "ParsedScript", "split_sentences",
@@ -841,16 +842,29 @@ def script_to_spec(text: str, name: str = "script") -> ParsedScript:
         for n in c.subjects + c.objects + c.addressees + c.source:
             mentioned.setdefault(n, c.sentence.index)
     events = [c for c in clauses if c.kind == "event"]
-    spec_events = []
-    for k, c in enumerate(events):
-        d: dict[str, Any] = {"id": f"e{k + 1}", "verb": c.verb, "subjects": list(dict.fromkeys(c.subjects))}
-        if c.objects:
-            d["objects"] = list(dict.fromkeys(c.objects))
-        if c.phrases:
-            d["phrases"] = dict(c.phrases)
-        spec_events.append(d)
+    spec_events, sentence_of = [], []
+    for c in events:
+        subjects, objects = list(dict.fromkeys(c.subjects)), list(dict.fromkeys(c.objects))
+        info = VERBS.get(c.verb)
+        if info is not None and info.pair and not info.symmetric and objects and len(subjects) * len(objects) > 1:
+            # the database's clips of a two-person verb are captured pairs: 'Mike punches Tom and
+            # Ann' is Mike punching Tom, then Ann (each subject in turn, each object in turn)
+            groups = [([a], [b]) for a in subjects for b in objects]
+        else:
+            groups = [(subjects, objects)]
+        for g, (subj, obj) in enumerate(groups):
+            d: dict[str, Any] = {"id": f"e{len(spec_events) + 1}", "verb": c.verb, "subjects": subj}
+            if obj:
+                d["objects"] = obj
+            phrases = dict(c.phrases)
+            if phrases.get("strength") == "high" and any(o == obj for _, o in groups[g + 1:]):
+                del phrases["strength"]  # a knock-down is the last blow its character takes
+            if phrases:
+                d["phrases"] = phrases
+            spec_events.append(d)
+            sentence_of.append(c.sentence.index)
     spec = {"version": 1, "name": name, "characters": list(mentioned), "events": spec_events}
-    return ParsedScript(spec, tuple(c.sentence.index for c in events), mentioned, tuple(problems))
+    return ParsedScript(spec, tuple(sentence_of), mentioned, tuple(problems))
 
 
 def _attach(c: _Clause, previous: _Clause | None) -> None:

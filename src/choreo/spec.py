@@ -26,8 +26,10 @@ Roles.  Subjects take the ``active`` role of a two-person verb (``annotations.VE
 or the ``single`` role of a one-person verb; objects take the ``responsive`` role.  A symmetric
 verb (shake_hands, hold_hands, link_arms: both performers active) lists everyone as subjects.
 Events may have one, two or more participants (at most :data:`MAX_PARTICIPANTS`); a one-person
-verb with several subjects is done by all of them at once, a two-person verb may have several
-subjects and objects.  ``idle`` is an event where the subjects idle for a while (no clip;
+verb with several subjects is done by all of them at once.  A two-person verb's clips are
+captured pairs, so with objects it takes one subject and one object, and a symmetric verb two
+subjects; without objects an attack, a throw or a comfort is done alone by every subject (the
+active half of a pair: a punch in the air).  ``idle`` is an event where the subjects idle for a while (no clip;
 idle filler motion), which is also the verb of the pseudo nodes the event graph inserts
 (``pseudo: true``; only written back by :func:`scene_to_yaml`).
 
@@ -774,8 +776,17 @@ def _check_verb(e: EventSpec, at: tuple, vocab: Vocabulary, report: _Report) -> 
     elif info.symmetric and e.objects:
         report.add(at + ("objects",), f"in {verb!r} both characters do the same (both 'active'); "
                                       f"list them all as subjects")
-    elif info.symmetric and len(e.subjects) == 1:
-        report.add(at + ("subjects",), f"{verb!r} takes two or more subjects (everyone who does it)")
+    elif info.symmetric and len(e.subjects) != 2:
+        fix = "list both who do it as subjects" if len(e.subjects) < 2 else "write one event per pair"
+        report.add(at + ("subjects",), f"{verb!r} is done by two characters together (its clips are captured "
+                                       f"pairs); it has {_count(len(e.subjects), 'subject')}: {fix}")
+    elif info.pair and e.subjects and e.objects and (len(e.subjects), len(e.objects)) != (1, 1):
+        pairs = ", then ".join(f"{{subjects: [{a}], objects: [{b}]}}" for a in e.subjects for b in e.objects)
+        report.add(at, f"{verb!r} with objects is done in pairs (its clips are captured pairs: one "
+                       f"{'attacker' if info.attack else 'active character'}, one "
+                       f"{'character hit' if info.attack else 'responsive one'}); this event has "
+                       f"{_count(len(e.subjects), 'subject')} and {_count(len(e.objects), 'object')}: write one "
+                       f"event per pair, in the order they happen: {pairs}")
     subject_role = "active" if info.pair else "single"
     for role, who in ((subject_role, e.subjects), ("responsive", e.objects)):
         if not who or (role == "responsive" and (not info.pair or info.symmetric)):
@@ -785,6 +796,10 @@ def _check_verb(e: EventSpec, at: tuple, vocab: Vocabulary, report: _Report) -> 
             report.add(at + ("objects" if role == "responsive" else "subjects",),
                        f"no clips of {verb!r} in the {role!r} role in the database (it has {held})")
     return True
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _check_phrases(e: EventSpec, at: tuple, vocab: Vocabulary, styles: frozenset[str] | None,

@@ -407,7 +407,8 @@ def _single_node(db, event: Event, chars: tuple[int, ...], config: SynthesisConf
                  names: Sequence[str]) -> NodeCandidates:
     verb = event.verb
     kind = "idle" if verb == IDLE else "single"
-    opts = _role_clips(db, verb, "single", event, filter_role=None if verb == IDLE else "single")
+    role = "single" if verb == IDLE or not VERBS[verb].pair else "active"  # a punch in the air: the active half
+    opts = _role_clips(db, verb, role, event, filter_role=None if verb == IDLE else role)
     m = len(chars)
     per = []
     for q in range(m):
@@ -537,7 +538,8 @@ def build_cascade(scene: Scene, db, paths, config: SynthesisConfig = SynthesisCo
     for n, ev in enumerate(scene.events):
         chars = graph.participants[n]
         cname = graph.characters
-        if ev.verb != IDLE and VERBS[ev.verb].pair:
+        info = VERBS.get(ev.verb)
+        if info is not None and info.pair and (ev.objects or info.symmetric):  # a captured pair's two clips
             node = _pair_node(db, ev, chars)
         else:
             pos = [graph.chains[c].index(n) for c in chars]
