@@ -413,19 +413,24 @@ def test_interpenetration_of_side_by_side_t_poses(separation, depth):
 
 def test_interpenetration_reported_by_edit_on_the_scene_clock():
     # figures 0.3 m apart facing each other, toes overlapping, for frames 0..59; B's track starts
-    # 0.5 s later, so they share clock frames 15..59; a third figure far away never collides
+    # 0.5 s later, so they both run on clock frames 15..59, and B stands in its first pose
+    # before (as the exported scene shows it: 0..14) and A in its last after (60..74); a third
+    # figure far away never collides
     a = standing("A", 0.0, 0.0, 0.0)
     gb = np.tile([0.0, 0.3, np.pi], (60, 1))
     b = Track("B", gb, 0.5 + np.arange(60) / FPS, posed(gb))
     c = standing("C", 10.0, 0.0, 0.0)
     res = edit([a, b, c], [])
     frames = sorted({round(p.time * FPS) for p in res.interpenetrations})
-    assert frames == list(range(15, 60))
+    assert frames == list(range(0, 75))
     assert {(p.i, p.j) for p in res.interpenetrations} == {(0, 1)}
     # the deepest overlap is the feet: B's toe point lies on A's toe capsule (radius 0.03) and
     # inside B's own foot capsule (0.04); trunks (0.14 + 0.14 < 0.3 m) and heads stay apart
     assert all(p.depth == pytest.approx(0.07, abs=1e-9) for p in res.interpenetrations)
-    assert res.metrics()["interpenetration_frames"] == 45
+    assert res.metrics()["interpenetration_frames"] == 75
+    running = find_interpenetrations([a.positions, b.positions, c.positions], [a.times, b.times, c.times],
+                                     hold=False)
+    assert sorted({round(p.time * FPS) for p in running}) == list(range(15, 60))
 
 
 def test_capsule_table_names_canonical_joints():

@@ -18,8 +18,9 @@ FPS = 30.0
 REST = CANONICAL.rest_positions() + np.array([0.0, 0.95, 0.0])
 
 
-def reference_interpenetrations(positions, times, config: EditConfig) -> list[Penetration]:
-    """Every clock frame of every pair, every capsule pair: depth = max(r_a + r_b - distance)."""
+def reference_interpenetrations(positions, times, config: EditConfig, hold: bool = True) -> list[Penetration]:
+    """Every clock frame of every pair, every capsule pair: depth = max(r_a + r_b - distance);
+    ``hold``: every track padded to the scene's clock frames with its first and last pose."""
     caps = config.capsules
     a = np.array([CANONICAL.index(c[0]) for c in caps])
     b = np.array([CANONICAL.index(c[1]) for c in caps])
@@ -29,6 +30,12 @@ def reference_interpenetrations(positions, times, config: EditConfig) -> list[Pe
         if pos is not None:
             clock, p = resample_warped(pos, t, config.fps)
             sampled[n] = (np.rint(clock * config.fps).astype(int), p)
+    if hold and sampled:
+        lo = min(f[0] for f, _ in sampled.values())
+        hi = max(f[-1] for f, _ in sampled.values())
+        for n, (f, p) in sampled.items():
+            p = np.concatenate([np.repeat(p[:1], f[0] - lo, 0), p, np.repeat(p[-1:], hi - f[-1], 0)])
+            sampled[n] = (np.arange(lo, hi + 1), p)
     out = []
     keys = sorted(sampled)
     for x, i in enumerate(keys):
@@ -81,8 +88,25 @@ def test_tracks_without_positions_or_overlap_in_time_are_skipped():
     positions[1] = None
     times[2] = times[2] + 100.0  # never on the clock together with the others
     config = EditConfig()
-    assert find_interpenetrations(positions, times, config) == reference_interpenetrations(positions, times, config)
+    assert find_interpenetrations(positions, times, config, hold=False) == \
+        reference_interpenetrations(positions, times, config, hold=False)
     assert find_interpenetrations([positions[0]], [times[0]], config) == []
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_held_first_and_last_poses_are_measured(seed):
+    # what an exported scene shows: a character that has ended (knocked down, say) holds its
+    # last pose, one that has not started its first; a walker through them collides
+    positions, times = crowd(seed, n=3)
+    times[1] = times[1] - times[1][0] + times[0][-1] + 0.5  # starts after track 0 has ended
+    positions[2], times[2] = positions[2][:20], times[2][:20]  # ends early
+    config = EditConfig()
+    held = find_interpenetrations(positions, times, config)
+    assert held == reference_interpenetrations(positions, times, config)
+    only_running = find_interpenetrations(positions, times, config, hold=False)
+    assert set(only_running) < set(held)
+    assert any(p.i == 0 and p.j == 1 for p in held)  # never on the clock together, yet they meet
+    assert not any(p.i == 0 and p.j == 1 for p in only_running)
 
 
 def test_clock_plan_resamples_exactly_like_resample_warped():

@@ -1378,14 +1378,19 @@ def _segment_distance(p1, q1, p2, q2) -> np.ndarray:
 
 
 def find_interpenetrations(
-    positions: Sequence[np.ndarray | None], times: Sequence[np.ndarray], config: EditConfig = EditConfig()
+    positions: Sequence[np.ndarray | None], times: Sequence[np.ndarray], config: EditConfig = EditConfig(),
+    hold: bool = True,
 ) -> list[Penetration]:
     """Frames of the scene clock where two characters' bodies overlap by more than the tolerance.
 
     ``positions`` per track ``(F, J, 3)`` world joint positions on the canonical skeleton (m) or
     None (skipped); ``times`` per track ``(F,)`` its frame times (s, warped or not).  Each track is
-    resampled on the ``config.fps`` clock (as :func:`resample_warped` does, :func:`_clock_plan`);
-    for every pair and common clock frame the bodies are ``config.capsules``, and a frame's depth
+    resampled on the ``config.fps`` clock (as :func:`resample_warped` does, :func:`_clock_plan`).
+    ``hold``: as the exported scene shows them (:mod:`choreo.scenes`), characters hold their first
+    pose from the scene's first clock frame until they start and their last pose after they end
+    (a knocked-down character lies where it fell), and those frames are measured too; without
+    ``hold`` only the frames where both tracks run.
+    For every pair and common clock frame the bodies are ``config.capsules``, and a frame's depth
     is the largest ``r_a + r_b - distance`` over capsule pairs.  Only capsule pairs that can
     overlap by more than ``config.penetration_tolerance`` are measured (:func:`_capsule_boxes`):
     boxes around whole bodies prune the frames of each pair (bounded from the track's own frames,
@@ -1407,7 +1412,7 @@ def find_interpenetrations(
     np.maximum.at(joint_grow, a_idx, grow)
     np.maximum.at(joint_grow, b_idx, grow)
     joint_grow = joint_grow[:, None, None]
-    tracks = []  # (track index, clock frames, positions, plan idx, plan w, body lo (3, M), body hi)
+    plans = []
     for n, (pos, t) in enumerate(zip(positions, times)):
         if pos is None:
             continue
@@ -1417,8 +1422,17 @@ def find_interpenetrations(
                 f"find_interpenetrations: positions[{n}] must be ({len(t)}, {len(CANONICAL)}, 3), got {pos.shape}"
             )
         frames, idx, w = _clock_plan(t, config.fps)
-        if len(frames) == 0:
-            continue
+        if len(frames):
+            plans.append((n, pos, frames, idx, w))
+    running = {n: (int(frames[0]), int(frames[-1])) for n, _, frames, _, _ in plans}  # before the held frames
+    if hold and plans:  # held poses: the first clock frame's before, the last one's after
+        lo, hi = min(pl[2][0] for pl in plans), max(pl[2][-1] for pl in plans)
+        for q, (n, pos, frames, idx, w) in enumerate(plans):
+            b, a = int(frames[0] - lo), int(hi - frames[-1])
+            plans[q] = (n, pos, np.arange(lo, hi + 1), np.concatenate([np.full(b, idx[0]), idx, np.full(a, idx[-1])]),
+                        np.concatenate([np.full(b, w[0]), w, np.full(a, w[-1])]))
+    tracks = []  # (track index, clock frames, positions, plan idx, plan w, body lo (3, M), body hi)
+    for n, pos, frames, idx, w in plans:
         # a resampled joint lies between the same joint at the two neighbouring frames: the body
         # box of a clock frame is within the union of theirs
         jxf = np.ascontiguousarray(pos.transpose(1, 2, 0))  # (J, 3, F): reduce over joints slab by slab
@@ -1428,17 +1442,26 @@ def find_interpenetrations(
                        np.maximum(bhi[:, idx], bhi[:, nxt])))
     # pair frames whose body boxes meet: (track slot 1, track slot 2, clock frame)
     e1, e2, ef = [], [], []
-    for x, (_, fi, _, _, _, bloi, bhii) in enumerate(tracks):
+    copies = []  # (slot 1, slot 2, frame measured, the frames that repeat it): both poses held
+    for x, (nx, fi, _, _, _, bloi, bhii) in enumerate(tracks):
         for y in range(x + 1, len(tracks)):
-            _, fj, _, _, _, bloj, bhij = tracks[y]
+            ny, fj, _, _, _, bloj, bhij = tracks[y]
             lo, hi = max(fi[0], fj[0]), min(fi[-1], fj[-1])
             if hi < lo:
                 continue
             si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
-            near = np.flatnonzero(_boxes_meet(bloi[:, si], bhii[:, si], bloj[:, sj], bhij[:, sj]))
+            near = np.flatnonzero(_boxes_meet(bloi[:, si], bhii[:, si], bloj[:, sj], bhij[:, sj])) + lo
+            if hold:  # where both hold a pose (before or after their runs), measure one frame of each stretch
+                (ax, bx), (ay, by) = running[nx], running[ny]
+                held = ((near < ax) | (near > bx)) & ((near < ay) | (near > by))
+                key = np.where(held, 2 * (near > bx) + (near > by), -1)
+                for k in np.unique(key[held]):
+                    f = near[key == k]
+                    copies.append((x, y, int(f[0]), f[1:]))
+                near = near[~held | np.r_[True, key[1:] != key[:-1]]]
             e1.append(np.full(len(near), x))
             e2.append(np.full(len(near), y))
-            ef.append(near + lo)
+            ef.append(near)
     if not ef or not sum(map(len, ef)):
         return []
     e1, e2, ef = np.concatenate(e1), np.concatenate(e2), np.concatenate(ef)
@@ -1477,6 +1500,13 @@ def find_interpenetrations(
         pf = fr[starts[hit]] + s
         out.extend(Penetration(float(f / config.fps), tracks[i][0], tracks[j][0], float(d))
                    for f, i, j, d in zip(ef[pf].tolist(), e1[pf].tolist(), e2[pf].tolist(), depth[hit].tolist()))
+    if copies:
+        found = {(p.time, p.i, p.j): p.depth for p in out}
+        for x, y, f0, more in copies:
+            i, j = tracks[x][0], tracks[y][0]
+            d = found.get((float(f0 / config.fps), i, j))
+            if d is not None:
+                out.extend(Penetration(float(f / config.fps), i, j, d) for f in more.tolist())
     out.sort()
     return out
 
