@@ -413,3 +413,31 @@ def test_idle_bridge_connects_events_without_a_direct_path():
     assert full.chains["A"] == ("b", "A.bridge1", "w")
     assert full.event("A.bridge1").pseudo and full.event("A.bridge1").verb == "idle"
     assert [int(m.sum()) for m in cas.masks] == [1, 1, 1]
+
+
+def test_groups_that_never_interact_are_placed_apart(real):
+    # two pairs that never meet: each is its own tree of the placement forest, rooted at the
+    # world origin; they are set side by side, group_spacing apart, and never collide
+    from choreo.synthesis import assemble_candidate
+
+    db, graph, paths = real
+    scene = _scene(real, """
+name: two_groups
+characters: [A, B, C, D]
+events:
+  - {verb: shake_hands, subjects: [A, B]}
+  - {verb: punch, subjects: [C], objects: [D]}
+  - {verb: wave, subjects: [A]}
+  - {verb: kick, subjects: [D], objects: [C]}
+""")
+    config = SynthesisConfig(samples_per_cycle=200)
+    full, cascade = pruned_cascade(scene, db, paths, config, np.random.SeedSequence(3))
+    group = {"A": 0, "B": 0, "C": 1, "D": 1}
+    for seed in range(5):
+        sel = select_motions(cascade, np.random.default_rng(seed), config)
+        cand = assemble_candidate(db, graph, paths, cascade, sel, config)
+        res = cand.edited
+        names = [t.name for t in cand.tracks]
+        assert not any(group[names[p.i]] != group[names[p.j]] for p in res.interpenetrations)
+        xs = {g: np.concatenate([res.ground[c][:, 0] for c, n in enumerate(names) if group[n] == g]) for g in (0, 1)}
+        assert xs[1].min() - xs[0].max() > 1.0  # side by side along +X (2 m between footprints)

@@ -155,6 +155,7 @@ class SynthesisConfig:
     w_angle: float = 1.12  # Eq. 3, m per rad
     w_time: float = 0.38  # Eq. 3, m per s
     formation_spacing: float = 1.2  # m between neighbours of a group single-verb event
+    group_spacing: float = 2.0  # m between the footprints of groups of characters that never interact
     #: Most candidates a group single-verb event keeps (tuples of per-participant clips); beyond
     #: it a seeded random subset is taken.
     max_node_candidates: int = 4096
@@ -190,8 +191,8 @@ class SynthesisConfig:
                              f"(got {self.samples_per_cycle}, {self.max_node_candidates}, {self.max_attempts})")
         if self.pseudo_path_seconds is not None and not self.pseudo_path_seconds > 0:
             raise ValueError(f"SynthesisConfig.pseudo_path_seconds must be None or > 0 s, got {self.pseudo_path_seconds}")
-        if not (self.w_angle >= 0 and self.w_time >= 0 and self.formation_spacing > 0):
-            raise ValueError("SynthesisConfig: w_angle, w_time must be >= 0 and formation_spacing > 0")
+        if not (self.w_angle >= 0 and self.w_time >= 0 and self.formation_spacing > 0 and self.group_spacing >= 0):
+            raise ValueError("SynthesisConfig: w_angle, w_time and group_spacing must be >= 0 and formation_spacing > 0")
 
 
 class SynthesisError(ValueError):
@@ -1256,22 +1257,26 @@ def _choose_trees(cascade: Cascade, choice: np.ndarray, path: np.ndarray, masks:
 # =========================================================================== placement
 
 
-def place_nodes(cascade: Cascade, node_choice: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def place_nodes(cascade: Cascade, node_choice: np.ndarray, path: np.ndarray,
+                group_spacing: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
     """World placement ``W (V, 3)`` (x, z, heading) and start time ``tau (V,)`` (s) of every node,
     propagated from each component's root (world origin, time 0) along the placement forest;
-    times are then shifted so that the earliest character starts at 0."""
+    components that never interact are then set ``group_spacing`` metres apart side by side
+    (:func:`_apart`), and times shifted so that the earliest character starts at 0."""
     g = cascade.graph
     V = g.n_nodes
     Wr = np.ones(V, complex)
     Wp = np.zeros(V, complex)
     tau = np.zeros(V)
-    _, steps = cascade.placement
+    roots, steps = cascade.placement
     for st in steps:
         x, y, e = st.node_from, st.node_to, st.edge
         r, p, d = _step_transform(cascade, e, st.forward, int(node_choice[x]), int(node_choice[y]), int(path[e]))
         Wp[y] = Wp[x] + Wr[x] * p
         Wr[y] = Wr[x] * r
         tau[y] = tau[x] + d
+    if len(roots) > 1:
+        Wp = _apart(cascade, node_choice, roots, steps, Wr, Wp, group_spacing)
     starts = []
     for c, chain in enumerate(g.chains):
         if chain:
@@ -1281,6 +1286,36 @@ def place_nodes(cascade: Cascade, node_choice: np.ndarray, path: np.ndarray) -> 
     if starts:
         tau = tau - min(starts)
     return gr.to_ground(Transform2D(Wr, Wp)), tau
+
+
+def _apart(cascade: Cascade, node_choice: np.ndarray, roots: Sequence[int], steps, Wr: np.ndarray,
+           Wp: np.ndarray, gap: float) -> np.ndarray:
+    """Node positions ``Wp`` with the groups that never interact (the placement forest's trees,
+    each rooted at the world origin) side by side along +X instead of on top of each other: each
+    group's footprint -- where its participants start and end their events -- begins ``gap``
+    metres (:attr:`SynthesisConfig.group_spacing`) beyond the previous one's, centred on the
+    first's Z."""
+    comp = np.full(len(Wp), -1)
+    for k, r in enumerate(roots):
+        comp[r] = k
+    for st in steps:
+        comp[st.node_to] = comp[st.node_from]
+    lo = np.full(len(roots), np.inf + 0j)
+    hi = np.full(len(roots), -np.inf + 0j)
+    for n, nd in enumerate(cascade.nodes):
+        k = int(node_choice[n])
+        pts = Wp[n] + Wr[n] * np.concatenate([nd.S.p[k], nd.E.p[k]])
+        c = comp[n]
+        lo[c] = min(lo[c].real, pts.real.min()) + 1j * min(lo[c].imag, pts.imag.min())
+        hi[c] = max(hi[c].real, pts.real.max()) + 1j * max(hi[c].imag, pts.imag.max())
+    out = Wp.copy()
+    z0 = 0.5 * (lo[0].real + hi[0].real)
+    edge = hi[0].imag
+    for c in range(1, len(roots)):
+        shift = (z0 - 0.5 * (lo[c].real + hi[c].real)) + 1j * (edge + gap - lo[c].imag)
+        out[comp == c] += shift
+        edge = hi[c].imag + shift.imag
+    return out
 
 
 def closure_errors(cascade: Cascade, node_choice: np.ndarray, path: np.ndarray,
@@ -1388,7 +1423,7 @@ def assemble_candidate(db, graph, paths, cascade: Cascade, selection: Selection,
     """Place the nodes, assemble every character's motion and edit (module docstring)."""
     timing = timing if timing is not None else defaultdict(float)
     t0 = time.perf_counter()
-    W, tau = place_nodes(cascade, selection.node_choice, selection.path)
+    W, tau = place_nodes(cascade, selection.node_choice, selection.path, config.group_spacing)
     g = cascade.graph
     plans, offsets = [], {}
     for c, name in enumerate(g.characters):
