@@ -240,6 +240,23 @@ def test_nothing_is_dropped():
     assert len(parsed.spec["events"]) + len(parsed.problems) == len(split_sentences(text))
 
 
+def test_problems_say_what_to_change():
+    p, = problems("Mike punches Tom.Tom falls.")
+    assert "put a space after '.' before 'Tom'" in p.message
+    p, = problems("O'Brien punches Tom.")
+    assert "cannot hold an apostrophe" in p.message and "'OBrien'" in p.message
+    first, second = problems("John pushes David. He punches David.")
+    assert "'pushes'" in first.message
+    assert second.path == "sentence 2" and "sentence 1, which was not understood" in second.message
+
+
+def test_names_idle_objects_and_throwing_back():
+    assert events("Tom_2 bows.") == [("bow", ("Tom_2",), (), {})]  # names as the YAML form allows them
+    assert events("Mike watches Tom. Tom bows.") == [("idle", ("Mike",), (), {}), ("bow", ("Tom",), (), {})]
+    assert events("Ann throws the ball to Ben. Ben catches it. Ben throws it back to Ann.") == [
+        ("throw", ("Ann",), ("Ben",), {}), ("throw", ("Ben",), ("Ann",), {})]
+
+
 def test_vocabulary_problems_point_at_the_sentence():
     small = Vocabulary.from_counts({"punch": {"active": 1}, "bow": {"single": 1}})
     found = problems("Mike bows. Mike punches Tom. Tom jumps.", small)

@@ -1,5 +1,5 @@
 # A small three-person scene that the default database can always play: a group bow, one gesture
-# each, and a group cheer (5 events, 7 edges, 3 cycles). The main job falls back to it when the
+# each, and a group cheer (5 events, 6 edges, 2 cycles). The main job falls back to it when the
 # three-person fight of examples/three_people.yaml cannot be generated from the database.
 version: 1
 name: greeting

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -173,8 +174,7 @@ def _main_job(args: argparse.Namespace) -> int:
 
     if (bad := _bad_workers(args)) is not None:
         return bad
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_folder(Path(args.out))
     stages: list[tuple[str, float]] = []
     t = time.perf_counter()
     db, report = _load_db(args)
@@ -218,10 +218,13 @@ def _main_job(args: argparse.Namespace) -> int:
     stages.append(("ranking (quality, PageRank, DivRank) + Figure 6", time.perf_counter() - t))
     (out / "ranking.json").write_text(json.dumps(ranked.to_json(), indent=1), encoding="utf-8")
     t = time.perf_counter()
+    for d in _clear_outputs(sorted(p for p in out.glob("top*") if p.name[3:].isdigit())):
+        _err.print(f"[yellow]left as it is[/yellow]: {escape(str(d))} holds files choreo does not write, so "
+                   "earlier scenes in it were not removed", soft_wrap=True, highlight=False)
+    top = list(enumerate(ranked.top[: args.top], 1))
     written: list[Path] = [out / "database.json", out / "ranking.png", out / "ranking.json"]
-    written += _export_top((result, db, pre.paths, text, out), list(enumerate(ranked.top[: args.top], 1)),
-                           args.workers)
-    stages.append((f"export top {args.top} (BVH, GLB, GIF, PNG)", time.perf_counter() - t))
+    written += _export_top((result, db, pre.paths, text, out), top, args.workers)
+    stages.append((f"export top {len(top)} (BVH, GLB, GIF, PNG)", time.perf_counter() - t))
     for p in written:
         _out.print(f"wrote {escape(str(p))}", highlight=False)
     tt = Table(title="main job", show_header=True)
@@ -307,20 +310,38 @@ def _print_problems(where: str, problems) -> None:
 def _read_text(path: Path) -> str:
     try:
         return path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SystemExit(_fail(f"cannot read {path}: {e}"))
+    except UnicodeDecodeError as e:
+        raise SystemExit(_fail(f"cannot read {path}: it is not UTF-8 text (byte {e.object[e.start]:#04x} at "
+                               f"position {e.start}); save it as UTF-8"))
+    except OSError as e:
+        raise SystemExit(_fail(f"cannot read {path}: {e.strerror or e}"))
+
+
+#: A YAML spec, whatever its file is called: a top-level ``characters:`` or ``events:`` key.
+_YAML_KEY = re.compile(r"^(characters|events)[ \t]*:", re.M)
+
+
+def _is_yaml_spec(path: Path, text: str) -> bool:
+    """Whether ``path`` holds a YAML spec (by its suffix, else by a top-level spec key) rather
+    than a plain-text script."""
+    return path.suffix.lower() in (".yaml", ".yml") or bool(_YAML_KEY.search(text))
+
+
+def _check_file(path: Path, vocab):
+    """``(scene, problems)`` of a YAML spec or a plain-text script file."""
+    from .script import parse_script
+    from .spec import check_spec
+
+    text = _read_text(path)
+    if _is_yaml_spec(path, text):
+        return check_spec(text, vocab)
+    return parse_script(text, vocab, name=path.stem)  # one clause a sentence
 
 
 def _spec_check(args: argparse.Namespace) -> int:
-    from .script import parse_script
-    from .spec import check_spec, scene_to_yaml
+    from .spec import scene_to_yaml
 
-    vocab = _vocabulary(args)
-    text = _read_text(args.file)
-    if args.file.suffix.lower() in (".yaml", ".yml"):
-        scene, problems = check_spec(text, vocab)
-    else:  # a plain-text script, one clause a sentence
-        scene, problems = parse_script(text, vocab, name=args.file.stem)
+    scene, problems = _check_file(args.file, _vocabulary(args))
     if problems:
         _print_problems(str(args.file), problems)
         return 1
@@ -337,6 +358,9 @@ def _spec_show(args: argparse.Namespace) -> int:
     from .spec import scene_to_yaml
 
     text = _read_text(args.file)
+    if _is_yaml_spec(args.file, text):
+        return _fail(f"{args.file} is a YAML spec, not a script; 'choreo spec check {args.file} --show' checks "
+                     "it and prints it")
     parsed = script_to_spec(text, name=args.file.stem)
     print(scene_to_yaml(parsed.spec), end="")
     vocab = _vocabulary(args)
@@ -348,15 +372,9 @@ def _spec_show(args: argparse.Namespace) -> int:
 
 
 def _load_scene(args: argparse.Namespace, db):
-    from .script import parse_script
-    from .spec import Vocabulary, check_spec
+    from .spec import Vocabulary
 
-    vocab = Vocabulary.from_database(db)
-    text = _read_text(args.spec)
-    if args.spec.suffix.lower() in (".yaml", ".yml"):
-        scene, problems = check_spec(text, vocab)
-    else:
-        scene, problems = parse_script(text, vocab, name=args.spec.stem)
+    scene, problems = _check_file(args.spec, Vocabulary.from_database(db))
     if problems:
         _print_problems(str(args.spec), problems)
         raise SystemExit(1)
@@ -371,18 +389,15 @@ def _generate(args: argparse.Namespace) -> int:
 
     from .synthesis import SynthesisConfig, SynthesisError, generate, write
 
-    if args.n < 1 or args.n > 1_000_000:
-        return _fail(f"-n {args.n}: ask for between 1 and 1,000,000 candidates")
     if (bad := _bad_workers(args)) is not None:
         return bad
+    _output_folder(args.out)
     t0 = time.perf_counter()
     db, _ = _load_db(args)
     scene = _load_scene(args, db)
     pre = _preprocess(args, db)
     config = SynthesisConfig()
     if args.samples is not None:
-        if args.samples < 1:
-            return _fail(f"--samples {args.samples}: at least 1 sample per cycle")
         config = replace(config, samples_per_cycle=args.samples)
     t_prep = time.perf_counter() - t0
     with Progress(TextColumn("[bold]generating"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[label]}"),
@@ -397,7 +412,15 @@ def _generate(args: argparse.Namespace) -> int:
                               progress=progress, workers=args.workers)
         except SynthesisError as e:
             return _fail(str(e))
-    out = write(result, args.out)
+    try:
+        out = write(result, args.out)
+    except OSError as e:
+        return _fail(f"cannot write the candidates into {args.out}: {e}")
+    for stale in [out / "ranking.png", *out.glob("rank_*.json")]:  # views of the candidates written before
+        stale.unlink(missing_ok=True)
+    if (out / "export").is_dir():
+        _err.print(f"[yellow]note[/yellow]: {escape(str(out / 'export'))} holds exports of earlier candidates",
+                   soft_wrap=True, highlight=False)
     _out.print(f"{result.n} candidates of {escape(scene.name)} written to {escape(str(out))} "
                f"(database and preprocessing {t_prep:.1f} s)", highlight=False)
     t = Table(title="time (s), paper Table 3 rows", show_header=True)
@@ -466,12 +489,22 @@ def rank_candidates(db, pre, directory: Path, method: str, top: int, weights, pi
 
 
 def _rank(args: argparse.Namespace) -> int:
+    import os
+
     weights = _parse_weights(args.weights)
     db, pre, _ = _load_generated(args, args.dir)
-    picture = args.dir / "ranking.png"
-    result, _ = rank_candidates(db, pre, args.dir, args.method, args.top, weights, picture)
+    writable = os.access(args.dir, os.W_OK | os.X_OK)
+    picture = args.dir / "ranking.png" if writable else None
+    try:
+        result, _ = rank_candidates(db, pre, args.dir, args.method, args.top, weights, picture)
+    except (ValueError, OSError) as e:
+        return _fail(f"cannot rank the candidates in {args.dir}: {e}")
     record = result.to_json()
-    (args.dir / f"rank_{args.method}.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
+    if writable:
+        (args.dir / f"rank_{args.method}.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
+    else:
+        _err.print(f"[yellow]{escape(str(args.dir))} is read-only[/yellow]: ranking.png and rank_{args.method}.json "
+                   "not written", soft_wrap=True, highlight=False)
     if args.json:
         print(json.dumps(record, indent=1))
         return 0
@@ -484,8 +517,17 @@ def _rank(args: argparse.Namespace) -> int:
     m = result.measures
     _out.print(f"quality (mean P) {m.quality:.4f}; diversity {m.diversity:.4f}; coverage {m.coverage:.4f} "
                f"(lower is better); clusters touched {m.clusters_touched}/{m.n_clusters}", highlight=False)
-    _out.print(f"wrote {escape(str(picture))}", highlight=False)
+    if picture is not None:
+        _out.print(f"wrote {escape(str(picture))}", highlight=False)
     return 0
+
+
+def _spec_text(result) -> str:
+    """The scene of generated candidates as YAML, for export sidecars (with the pseudo idle
+    events generation inserted, marked ``pseudo: true``)."""
+    from .spec import scene_to_yaml
+
+    return scene_to_yaml(result.scene)
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -495,13 +537,12 @@ def _export(args: argparse.Namespace) -> int:
     db, pre, result = _load_generated(args, args.dir)
     if not 0 <= args.scene < result.n:
         return _fail(f"--scene {args.scene}: the folder has candidates 0..{result.n - 1}")
-    spec_text = json.dumps(json.loads((args.dir / "summary.json").read_text(encoding="utf-8")).get("scene", {}))
-    scene = scene_motion(result, args.scene, db, pre.paths, spec_text)
+    scene = scene_motion(result, args.scene, db, pre.paths, _spec_text(result))
     out = args.out if args.out is not None else args.dir / "export"
     try:
         written = export_scene(scene, args.format, out)
-    except RuntimeError as e:  # e.g. ffmpeg missing for mp4
-        return _fail(str(e))
+    except (RuntimeError, ValueError, OSError) as e:  # ffmpeg missing for mp4, a file where a folder goes ...
+        return _fail(f"{e}" if not isinstance(e, OSError) else f"cannot write {out}: {e}")
     for p in written:
         _out.print(f"wrote {escape(str(p))}", highlight=False)
     return 0
@@ -553,10 +594,12 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", parents=[common],
                        help="generate candidate scenes for a scene spec (.yaml) or plain-text script")
     g.add_argument("spec", type=Path)
-    g.add_argument("-n", type=int, default=1000, help="number of candidates (default 1000)")
-    g.add_argument("--seed", type=int, default=0, help="random seed (same inputs and seed, same output)")
+    g.add_argument("-n", type=_int_in(1, 1_000_000, " candidates"), default=1000,
+                   help="number of candidates (default 1000)")
+    g.add_argument("--seed", type=_int_in(0), default=0, help="random seed (same inputs and seed, same output)")
     g.add_argument("--out", type=Path, required=True, help="output folder")
-    g.add_argument("--samples", type=int, default=None, help="samples per cycle (default 10,000, paper §4)")
+    g.add_argument("--samples", type=_int_in(1, 10_000_000, " samples per cycle"), default=None,
+                   help="samples per cycle (default 10,000, paper §4)")
     g.add_argument("--workers", type=int, default=_default_workers(),
                    help="processes sharing the candidates (default: the CPU count; the output does not depend on it)")
     g.set_defaults(func=_generate)
@@ -564,26 +607,80 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("rank", parents=[common], help="rank generated candidates (quality, PageRank, DivRank)")
     r.add_argument("dir", type=Path, help="a folder written by 'choreo generate'")
     r.add_argument("--method", choices=("divrank", "pagerank", "quality"), default="divrank")
-    r.add_argument("--top", type=int, default=10)
+    r.add_argument("--top", type=_int_in(1, what=" scenes"), default=10, help="scenes to list (default 10)")
     r.add_argument("--weights", help="plausibility weights, e.g. collision=5,diversity=0 (paper defaults otherwise)")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_rank)
 
     x = sub.add_parser("export", parents=[common], help="export one generated scene")
     x.add_argument("dir", type=Path, help="a folder written by 'choreo generate'")
-    x.add_argument("--scene", type=int, required=True, help="candidate index")
+    x.add_argument("--scene", type=_int_in(0), required=True, help="candidate index")
     x.add_argument("--format", choices=("bvh", "glb", "gif", "mp4", "png"), required=True)
     x.add_argument("--out", type=Path, default=None, help="output folder or file (default DIR/export)")
     x.set_defaults(func=_export)
 
     m = sub.add_parser("main", parents=[common], help="the main job: build the database and write results to --out")
     m.add_argument("--out", default="out", help="output folder (default: out/)")
-    m.add_argument("-n", type=int, default=1000, help="candidates to generate (default 1000)")
-    m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--top", type=int, default=5, help="top scenes to export (default 5)")
+    m.add_argument("-n", type=_int_in(1, 1_000_000, " candidates"), default=1000,
+                   help="candidates to generate (default 1000)")
+    m.add_argument("--seed", type=_int_in(0), default=0, help="random seed (default 0)")
+    m.add_argument("--top", type=_int_in(1, 100, " scenes"), default=5, help="top scenes to export (default 5)")
     m.add_argument("--workers", type=int, default=_default_workers(), help="processes for generation (default: CPU count)")
     m.set_defaults(func=_main_job)
     return p
+
+
+def _int_in(lo: int, hi: int | None = None, what: str = ""):
+    """An argparse type: an integer in ``lo..hi`` (argparse reports anything else, exit 2,
+    before any work starts)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if v < lo or (hi is not None and v > hi):
+            span = f"between {lo:,} and {hi:,}" if hi is not None else f"{lo} or more"
+            raise argparse.ArgumentTypeError(f"{v}: give {span}{what}")
+        return v
+    return parse
+
+
+def _output_folder(path: Path, what: str = "--out") -> Path:
+    """``path`` as a folder that exists and can be written into, checked before any work
+    (generating 1000 candidates and then failing to write them loses minutes); exits 2 otherwise."""
+    import os
+
+    if path.exists() and not path.is_dir():
+        raise SystemExit(_fail(f"{what} {path}: is a file; give a folder"))
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SystemExit(_fail(f"{what} {path}: cannot create the folder ({e.strerror or e})"))
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise SystemExit(_fail(f"{what} {path}: cannot write into this folder (permission denied); give another"))
+    return path
+
+
+#: What :func:`_clear_outputs` may delete: the files choreo writes into a results folder.
+_OUTPUT_SUFFIXES = (".bvh", ".glb", ".gif", ".mp4", ".png", ".json")
+
+
+def _clear_outputs(folders) -> list[Path]:
+    """Delete earlier results before new ones are written into the same place (a ``top3/`` of
+    an earlier run beside this run's ``top1``, two scenes in one ``top1/``): folders holding only
+    files choreo writes go, with their files; anything else is kept and returned (the caller
+    warns)."""
+    import shutil
+
+    kept = []
+    for d in folders:
+        if not d.is_dir():
+            continue
+        if all(f.is_file() and f.suffix.lower() in _OUTPUT_SUFFIXES for f in d.iterdir()):
+            shutil.rmtree(d)
+        else:
+            kept.append(d)
+    return kept
 
 
 def _bad_workers(args: argparse.Namespace) -> int | None:

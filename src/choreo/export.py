@@ -310,8 +310,12 @@ def _file_part(text: str) -> str:
 def _write_atomic(path: Path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # nothing half-written is left behind
+        raise
     return path
 
 
@@ -601,11 +605,22 @@ def export_scene(scene: SceneMotion, fmt: str, out: str | os.PathLike) -> list[P
     if fmt not in FORMATS:
         raise ValueError(f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}")
     out = Path(out)
+    suffix = out.suffix.lower()
+    if fmt == "bvh" and suffix == ".bvh":
+        raise ValueError(f"{out}: BVH export writes one file per character; give a folder, not a .bvh path")
+    if suffix in FORMATS.values() and suffix != FORMATS[fmt] and not out.is_dir():
+        raise ValueError(f"{out}: a {suffix} path for a {fmt.upper()} export; give a {FORMATS[fmt]} path or a folder")
+    folder = out.parent if fmt != "bvh" and suffix == FORMATS[fmt] else out
+    for d in (folder, *folder.parents):  # checked before the (slow) rendering
+        if d.exists():
+            if not d.is_dir():
+                raise ValueError(f"{out}: {d} is a file, not a folder")
+            break
     if fmt == "bvh":
-        if out.suffix.lower() == ".bvh":
-            raise ValueError(f"{out}: BVH export writes one file per character; give a folder, not a .bvh path")
         return export_bvh(scene, out)
-    path = out if out.suffix.lower() == FORMATS[fmt] else out / f"{_file_part(scene.name)}{FORMATS[fmt]}"
+    path = out if suffix == FORMATS[fmt] else out / f"{_file_part(scene.name)}{FORMATS[fmt]}"
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder; give a file path ending in {FORMATS[fmt]} or that folder's parent")
     if fmt == "glb":
         return [export_glb(scene, path)]
     # The preview module pulls in matplotlib; imported here so BVH/GLB exports stay light and

@@ -906,7 +906,7 @@ class RankResult:
             "config": asdict(self.config),
             "iterations": self.iterations,
             "converged": self.converged,
-            "prior_temperature": self.temperature,
+            "prior_temperature": self.temperature if math.isfinite(self.temperature) else None,
         }
 
 
@@ -949,7 +949,7 @@ class Ranker:
         self.similarity = sim
         self.graph = ranking_graph(sim, distance.neighbours)
         self._deg = np.asarray(self.graph.sum(axis=1)).ravel()
-        if np.any(self._deg <= 0):
+        if cands.n > 1 and np.any(self._deg <= 0):  # (one candidate: ranked by its P alone)
             raise ValueError("a candidate has no similarity to any other; check the distance matrix")
         n_clips = int(np.asarray(affinity).shape[0])
         self.n_clips = n_clips

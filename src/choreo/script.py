@@ -247,7 +247,7 @@ def split_sentences(text: str) -> list[Sentence]:
     return out
 
 
-_TOKEN = re.compile(r"[A-Za-z][A-Za-z\-]*(?:['’]s\b|['’])?|,|[^\sA-Za-z,]+")
+_TOKEN = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*(?:['’]s\b|['’][A-Z][A-Za-z0-9_\-]*|['’])?|,|[^\sA-Za-z,]+")
 
 
 class _NotUnderstood(Exception):
@@ -318,6 +318,9 @@ class _Parser:
         t = self.tokens[self.i]
         self.i += 1
         base = re.sub(r"['’]s?$", "", t)
+        if re.search(r"['’][A-Z]", base):
+            raise _NotUnderstood(f"{base!r}: names cannot hold an apostrophe; write it without one "
+                                 f"({base.replace(chr(39), '').replace('’', '')!r})")
         return base, base != t
 
     def starts_person(self, k: int, role: str) -> bool:
@@ -373,6 +376,9 @@ class _Parser:
 
     def pronoun(self, w: str, subjects: list[str]) -> list[str]:
         prev = self.previous
+        if prev is None and self.s.index > 1:
+            raise _NotUnderstood(f"{w!r} refers back to sentence {self.s.index - 1}, which was not understood "
+                                 "(its own problem says why); write the name")
         if prev is None:
             raise _NotUnderstood(f"{w!r} refers back to the sentence before, and there is none; write the name")
         if w in _SUBJECT_PRONOUNS:
@@ -584,7 +590,7 @@ class _Parser:
         else:
             near = difflib.get_close_matches(w, list(VERB_FORMS), n=1, cutoff=0.75)
             hint = f"; did you mean {near[0]!r} ({VERB_FORMS[near[0]][0] or near[0]})?" if near else ""
-        verbs = sorted({v for v, k in VERB_FORMS.values() if v} | {"shake_hands", "hold_hands", "link_arms"})
+        verbs = sorted({v for v, k in VERB_FORMS.values() if v} | set(VERBS))  # (bye: 'waves goodbye', ...)
         return (f"{self.tokens[self.i]!r} is not a verb of the database vocabulary{hint} "
                 f"(verbs: {', '.join(verbs)}; see choreo.script.VERB_FORMS for the words understood)")
 
@@ -731,6 +737,7 @@ class _Parser:
             self.noun_phrase()
         else:
             self.noun_phrase()
+            self.accept("back")  # 'throws it back to Mike'
             if self.accept("to") or self.accept("at") or self.accept("towards"):
                 c.objects, _ = self.people("object")
                 if not c.objects:
@@ -756,8 +763,8 @@ class _Parser:
                 self.is_name(1) or self.peek(1) in _OBJECT_PRONOUNS):
             self.i += 1
             c.addressees, _ = self.people("object")
-        elif verb in ("call", "respond") and (self.is_name() or self.peek() in _OBJECT_PRONOUNS):
-            c.addressees, _ = self.people("object")
+        elif verb in ("call", "respond", IDLE) and (self.is_name() or self.peek() in _OBJECT_PRONOUNS):
+            c.addressees, _ = self.people("object")  # 'calls Tom', 'watches Tom', 'approaches Tom'
         self.accept("over") or self.accept("back") or self.accept("goodbye")
 
     def tail(self, c: _Clause) -> None:
@@ -770,6 +777,9 @@ class _Parser:
         rest = self.rest()
         if self.accept("each", "other") or self.accept("one", "another"):
             raise _NotUnderstood("'each other' is two events: write one sentence for each direction")
+        if self.peek() in (".", "!", "?") and self.is_name(1):
+            raise _NotUnderstood(f"put a space after {self.tokens[self.i]!r} before {self.tokens[self.i + 1]!r}: "
+                                 "a sentence ends at '.', '!' or '?' followed by a space")
         if self.peek() in ("and", ",", "but", "while", "as", "then") or any(
                 w in VERB_FORMS for w in self.lower[self.i:]):
             raise _NotUnderstood(f"one clause per sentence: end the sentence before {rest!r}")

@@ -54,9 +54,11 @@ invalid spec: :func:`check_spec` returns ``(None, problems)``.
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import os
 import re
+import reprlib
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -342,16 +344,23 @@ def _as_list(v: Any) -> Any:
     return [v] if isinstance(v, (str, int)) and not isinstance(v, bool) else v
 
 
+def _or_empty(empty: Any):
+    """A before-validator: an optional field written with no value (``objects:``, ``phrases:
+    null``) is as if it were left out."""
+    return lambda v: empty if v is None else v
+
+
 def _check_name(v: str) -> str:
     if not _NAME.fullmatch(v):
-        raise ValueError(f"{v!r} is not a valid character name: a letter, then letters, digits, '_' or '-' "
-                         "(at most 40 characters)")
+        raise ValueError(f"{_show(v)} is not a valid character name: an ASCII letter (A-Z, a-z), then ASCII "
+                         "letters, digits, '_' or '-' (at most 40 characters)")
     return v
 
 
 def _check_event_id(v: str) -> str:
     if not _EVENT_ID.fullmatch(v):
-        raise ValueError(f"{v!r} is not a valid event id: letters, digits, '_', '.' or '-' (at most 64 characters)")
+        raise ValueError(f"{_show(v)} is not a valid event id: ASCII letters, digits, '_', '.' or '-' "
+                         "(at most 64 characters)")
     return v
 
 
@@ -394,10 +403,10 @@ class EventSpec(BaseModel):
     id: EventId | None = None
     verb: _Str
     subjects: Annotated[list[Name], BeforeValidator(_as_list)]
-    objects: Annotated[list[Name], BeforeValidator(_as_list)] = []
-    phrases: PhraseSpec = PhraseSpec()
+    objects: Annotated[list[Name], BeforeValidator(_as_list), BeforeValidator(_or_empty([]))] = []
+    phrases: Annotated[PhraseSpec, BeforeValidator(_or_empty({}))] = PhraseSpec()
     pseudo: Annotated[bool, Field(strict=True)] = False
-    notes: _Str = ""
+    notes: Annotated[_Str, BeforeValidator(_or_empty(""))] = ""
 
 
 _NAME_T = TypeAdapter(Name)
@@ -426,7 +435,7 @@ def _pydantic_problems(prefix: tuple, err: ValidationError) -> list[tuple[tuple,
             fields = _fields_at(loc)
             msg = f"unknown field {loc[-1]!r}{_suggest(loc[-1], fields)} (fields: {', '.join(fields)})"
         elif kind == "string_type":
-            msg = f"must be text, got {_yaml_type(got)} {got!r}"
+            msg = f"must be text, got {_yaml_type(got)}" + ("" if got is None else f" {_show(got)}")
             if isinstance(got, bool):
                 msg += " (YAML reads yes/no/on/off/true/false as booleans: put the name in quotes)"
         elif kind == "list_type":
@@ -434,9 +443,9 @@ def _pydantic_problems(prefix: tuple, err: ValidationError) -> list[tuple[tuple,
         elif kind in ("model_type", "model_attributes_type", "dict_type"):
             msg = f"must be a mapping of keys to values, got {_yaml_type(got)}"
         elif kind == "bool_type":
-            msg = f"must be true or false, got {got!r}"
+            msg = f"must be true or false, got {_show(got)}"
         else:
-            msg = e["msg"] + ("" if isinstance(got, (dict, list)) else f" (got {got!r})")
+            msg = e["msg"] + ("" if isinstance(got, (dict, list)) else f" (got {_show(got)})")
         out.append((loc, msg))
     return out
 
@@ -451,7 +460,24 @@ def _fields_at(loc: tuple) -> tuple[str, ...]:
 
 def _yaml_type(v: Any) -> str:
     return {bool: "a boolean", int: "a number", float: "a number", str: "text", list: "a list",
-            dict: "a mapping", type(None): "nothing"}.get(type(v), type(v).__name__)
+            dict: "a mapping", type(None): "nothing", datetime.date: "a date",
+            datetime.datetime: "a date and time"}.get(type(v), type(v).__name__)
+
+
+_SHOW = reprlib.Repr()
+_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxdict, _SHOW.maxstring, _SHOW.maxother = 2, 4, 4, 60, 60
+
+
+def _show(v: Any) -> str:
+    """A value as a message quotes it: short, however large or deeply nested it is (a few
+    hundred bytes of YAML aliases can expand to gigabytes)."""
+    if isinstance(v, (datetime.date, datetime.datetime)):
+        return v.isoformat()
+    return _SHOW.repr(v)
+
+
+#: Longest message a problem carries (characters); longer ones are cut with a note.
+_MAX_MESSAGE = 2000
 
 
 # --------------------------------------------------------------------------- YAML with line numbers
@@ -526,6 +552,8 @@ class _Report:
         self.lines = lines or {}
 
     def add(self, loc: tuple, message: str) -> None:
+        if len(message) > _MAX_MESSAGE:
+            message = f"{message[:_MAX_MESSAGE]} ... ({len(message) - _MAX_MESSAGE:,} more characters)"
         self.items.append((tuple(loc), message))
 
     def line(self, loc: tuple) -> int | None:
@@ -762,13 +790,13 @@ def _check_verb(e: EventSpec, at: tuple, vocab: Vocabulary, report: _Report) -> 
     if verb not in VERBS:
         have = vocab.verbs
         report.add(at + ("verb",), f"unknown verb {verb!r}{_suggest(verb, list(VERBS) + [IDLE])} "
-                                   f"(verbs with clips in the database: {', '.join(have + [IDLE])})")
+                                   f"(verbs with clips in the database: {', '.join(dict.fromkeys(have + [IDLE]))})")
         return False
     info = VERBS[verb]
     have = vocab.roles(verb)
     if not have:
         report.add(at + ("verb",), f"the database has no clips of {verb!r} "
-                                   f"(verbs with clips: {', '.join(vocab.verbs + [IDLE])})")
+                                   f"(verbs with clips: {', '.join(dict.fromkeys(vocab.verbs + [IDLE]))})")
         return False
     if not info.pair and e.objects:
         report.add(at + ("objects",), f"{verb!r} is a one-person verb (clips in the 'single' role); it takes no "
@@ -974,7 +1002,7 @@ def scene_to_yaml(scene: Scene | Mapping[str, Any], description: str | None = No
     if description:
         lines.append(f"description: {_flow(description)}")
     lines.append(f"characters: {_flow(m['characters'])}")
-    lines.append("events:")
+    lines.append("events:" if m["events"] else "events: []")
     lines += [f"  - {_flow(e)}" for e in m["events"]]
     if "order" in m:
         lines.append("order:")

@@ -725,9 +725,13 @@ def _describe_kill(cascade: Cascade, killer: _Killer, original: Sequence[int]) -
         names = " - ".join(g.events[x] for x in cyc.walk.nodes)
         body = (f"no combination of candidates closes the cycle {names} (every character needs a connecting path "
                 f"along its edge of the cycle)")
-    return (head + body + ". The spec is impossible with this database: loosen the events' phrases, put an idle "
-            "event between them, or add clips that connect (a clip the motion graph cannot reach or leave has no "
+    return (head + body + ". The spec is impossible with this database: loosen the events' phrases, "
+            f"{_IDLE_ADVICE}or add clips that connect (a clip the motion graph cannot reach or leave has no "
             "paths at all).")
+
+
+#: Part of :func:`_describe_kill`'s advice, left out once idle bridge nodes were tried (:func:`pruned_cascade`).
+_IDLE_ADVICE = "put an idle event between them, "
 
 
 def prune(cascade: Cascade) -> Cascade:
@@ -1733,7 +1737,9 @@ def pruned_cascade(scene: Scene, db, paths, config: SynthesisConfig = SynthesisC
             if round_ == rounds or bridged is None or bridged >= config.max_bridge_nodes:
                 if err is first:
                     raise
-                raise SynthesisError(f"{first} (idle bridge nodes between the events did not help: {err})") from err
+                tried = str(first).replace(_IDLE_ADVICE, "")  # bridging is what that advice does: it was tried
+                raise SynthesisError(f"{tried} Idle motion between the two events was tried as well and does not "
+                                     "connect them either.") from err
             t3 = time.perf_counter()
             full = _bridge_events(full, *err.events)
             timing["pseudo_nodes"] += time.perf_counter() - t3
@@ -2035,20 +2041,62 @@ def _write_json(path: Path, obj) -> None:
 
 def load(out_dir: str | Path) -> GenerateResult:
     """Read what :func:`write` wrote (``config`` is the default one; the written one is in
-    ``info['config']``)."""
+    ``info['config']``).  A folder that is not one, or whose files are damaged, raises
+    ``FileNotFoundError`` or ``ValueError`` naming the file and what is wrong with it; an
+    unreadable ``timing.json`` (Table 3 seconds only) is ignored."""
+    import zipfile
+
     d = Path(out_dir)
+    for name in ("summary.json", "candidates.npz"):
+        if not (d / name).is_file():
+            raise FileNotFoundError(f"{d}: not a choreo generate output (missing {name})")
+    where = d / "summary.json"
     try:
-        summary = json.loads((d / "summary.json").read_text())
-        with np.load(d / "candidates.npz", allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError as e:
-        raise FileNotFoundError(f"{d}: not a choreo generate output (missing {Path(e.filename).name})") from e
+        summary = json.loads(where.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{where}: not readable as JSON ({e}); generate the candidates again") from e
+    if not isinstance(summary, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(summary).__name__}; generate again")
     if summary.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"{d}/summary.json: format version {summary.get('format_version')!r}, "
+        raise ValueError(f"{where}: format version {summary.get('format_version')!r}, "
                          f"this choreo reads {FORMAT_VERSION}; generate again")
-    timing = json.loads((d / "timing.json").read_text()) if (d / "timing.json").exists() else {}
-    scene = _scene_from_record(summary["scene"])
+    npz = d / "candidates.npz"
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{npz}: not a readable candidates file ({type(e).__name__}); generate again") from e
+    timing = {}
+    try:
+        if (d / "timing.json").exists():
+            timing = dict(json.loads((d / "timing.json").read_text(encoding="utf-8")))
+    except (OSError, UnicodeDecodeError, ValueError, TypeError):
+        timing = {}  # Table 3 seconds only: nothing else depends on them
+    missing = [k for k in ("scene", "seed", "database_key", "fps", "blend_frames", "cycles", "info", "config",
+                           "metrics") if k not in summary]
+    if missing:
+        raise ValueError(f"{where}: missing {', '.join(missing)}; generate the candidates again")
+    try:
+        scene = _scene_from_record(summary["scene"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{where}: its 'scene' is damaged ({e}); generate the candidates again") from e
     V = len(scene.events)
+    per_candidate = ["node_choice", "path", "path_rank", "placement", "start_time", "closure", "track_t0",
+                     "track_origin"] + [f"node_clips_{v}" for v in range(V)]
+    lacking = [k for k in per_candidate + ["edit_ptr", "edit_offsets", "edit_dt"] if k not in arrays]
+    if lacking:
+        raise ValueError(f"{npz}: missing the arrays {', '.join(lacking)}; generate the candidates again")
+    n, C = len(arrays["node_choice"]), len(scene.characters)
+    bad = [f"{k} has {len(arrays[k])} rows" for k in per_candidate if arrays[k].ndim == 0 or len(arrays[k]) != n]
+    if not isinstance(summary["metrics"], list) or len(summary["metrics"]) != n:
+        bad.append(f"summary.json has {len(summary['metrics']) if isinstance(summary['metrics'], list) else 'no'} "
+                   "metric records")
+    ptr = arrays["edit_ptr"]
+    if len(ptr) != n * C + 1 or (len(ptr) and not (len(arrays["edit_offsets"]) == len(arrays["edit_dt"]) == ptr[-1])):
+        bad.append("the edits do not match the candidates (edit_ptr, edit_offsets, edit_dt)")
+    if bad:
+        raise ValueError(f"{d}: the files disagree: {n} candidates in node_choice, but {'; '.join(bad)}; "
+                         "generate the candidates again")
     info = dict(summary["info"], config=summary["config"])
     return GenerateResult(
         scene=scene, seed=int(summary["seed"]), database_key=summary["database_key"], config=SynthesisConfig(),
