@@ -403,9 +403,13 @@ def test_real_graph_connects_every_attack_and_every_reaction_that_stays_up(real)
     assert g.cost.max() <= cfg.rescue_threshold + 1e-9
 
 
-def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K, take):
-    """Reference for graph._blend: the jumps in order, each carrying the previous offset."""
-    from choreo.graph import _local_poses, blend_weights
+def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K0, take, keep=()):
+    """Reference for graph._blend: the jumps in order, each carrying the previous offset; a jump
+    fewer than K0 frames before a kept frame fades out just before it."""
+    from choreo.graph import _local_poses
+
+    def blend_weights(k, K):
+        return np.where(k < K, 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, K) / max(K, 1))), 0.0)
     from choreo.rotations import IDENTITY, qconj, qmul, qslerp
 
     n = len(frames)
@@ -413,6 +417,8 @@ def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K, take):
     ends = np.append(jpos[1:], n)
     prev = None
     for k, stop in zip(jpos, ends):
+        later = [x for x in keep if x >= k]
+        K = min(K0, later[0] - k) if later else K0
         a = int(frames[k - 1])
         if a + 1 < db.take_stop[take[a]]:
             sh, sr = (x[0] for x in _local_poses(db, np.array([a + 1])))
@@ -421,8 +427,8 @@ def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K, take):
             h1, r1 = (x[0] for x in _local_poses(db, np.array([max(a - 1, int(db.take_start[take[a]]))])))
             sh, sr = 2 * h0 - h1, qmul(r0, qmul(qconj(r1), r0))
         if prev is not None:
-            dp, dr, st = prev
-            w = blend_weights(np.array([k - st]), K)[0]
+            dp, dr, st, K_prev = prev
+            w = blend_weights(np.array([k - st]), K_prev)[0]
             sh = sh + w * dp
             sr = qmul(qslerp(np.broadcast_to(IDENTITY, dr.shape), dr, np.full(len(dr), w)), sr)
         dp, dr = sh - hips[k], qmul(sr, qconj(rot[k]))
@@ -432,7 +438,7 @@ def _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, K, take):
         d = qslerp(np.broadcast_to(IDENTITY, (len(span),) + dr.shape), np.broadcast_to(dr, (len(span),) + dr.shape),
                    np.broadcast_to(w[:, None], (len(span), dr.shape[0])))
         out_r[span] = qmul(d, rot[span])
-        prev = (dp, dr, int(k))
+        prev = (dp, dr, int(k), K)
     return out_h, out_r
 
 
@@ -461,6 +467,17 @@ def test_vectorized_blend_matches_one_jump_at_a_time(real):
     ref_h, ref_r = _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, 8, take)
     np.testing.assert_allclose(got_h, ref_h, atol=1e-12)
     np.testing.assert_allclose(np.abs(np.sum(got_r * ref_r, -1)), 1.0, atol=1e-12)
+    # kept frames (contacts): 0-7 frames after a jump, on a jump, between chained jumps
+    keep = np.unique(np.concatenate([jpos[::3] + rng.integers(0, 8, len(jpos[::3])), jpos[1::7]]))
+    keep = keep[keep < len(frames)]
+    f, blend_h, blend_r = _blend(db, frames, jpos, take[frames], 8, keep=keep)
+    assert not np.isin(keep, f).any()  # no blend touches them: their poses are the database's own
+    got_h, got_r = hips.copy(), rot.copy()
+    got_h[f], got_r[f] = blend_h, blend_r
+    ref_h, ref_r = _blend_one_jump_at_a_time(db, frames, jpos, hips, rot, 8, take, keep.tolist())
+    np.testing.assert_allclose(got_h, ref_h, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(got_r * ref_r, -1)), 1.0, atol=1e-12)
+    assert (f >= 0).all() and len(f) < len(touched)
 
 
 def test_assemble_positions_are_the_assembled_motions_forward_kinematics(real):
@@ -488,6 +505,15 @@ def test_assemble_positions_are_the_assembled_motions_forward_kinematics(real):
             assert pos.shape == (len(frames), len(CANONICAL), 3)
             np.testing.assert_allclose(pos, ref, rtol=0, atol=1e-12)
             np.testing.assert_array_equal(pos[ex], ref[ex])  # bit for bit where asked
+    keep = [np.array([151, 153]), np.array([0, 3]), np.array([0]), np.array([12, 15, 40])]
+    out = assemble_positions(db, sequences, blend_frames=g.blend_frames, origins=origins, exact=exact, keep=keep)
+    for frames, origin, ex, kp, (pos, _) in zip(sequences, origins, exact, keep, out):
+        motion = assemble(db, frames, blend_frames=g.blend_frames, origin=origin, keep=kp)[0]
+        ref = motion.global_positions()
+        np.testing.assert_allclose(pos, ref, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(pos[ex], ref[ex])
+        plain = assemble(db, frames, blend_frames=0, origin=origin)[0].global_positions()
+        np.testing.assert_allclose(ref[kp], plain[kp], rtol=0, atol=1e-12)  # kept frames: unblended
     assert assemble_positions(db, []) == []
     with pytest.raises(ValueError, match="origins"):
         assemble_positions(db, sequences, origins=origins[:2])

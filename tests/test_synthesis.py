@@ -441,3 +441,16 @@ events:
         assert not any(group[names[p.i]] != group[names[p.j]] for p in res.interpenetrations)
         xs = {g: np.concatenate([res.ground[c][:, 0] for c, n in enumerate(names) if group[n] == g]) for g in (0, 1)}
         assert xs[1].min() - xs[0].max() > 1.0  # side by side along +X (2 m between footprints)
+
+
+def test_contact_poses_stay_as_captured_so_punches_land(real):
+    # a contact 5 frames into a clip lay inside the 8-frame blend from the transition before it:
+    # its pose was blended, Eq. 6 and Eq. 8 then disagreed and ~40 % of these candidates ended
+    # with fists 0.13-0.19 m off target; assembly now fades such a blend out before the contact
+    db, graph, paths = real
+    events = "".join(f"  - {{verb: punch, subjects: [{a}], objects: [{b}]}}\n"
+                      for a, b in [("X", "Y"), ("Y", "X")] * 4)
+    scene = _scene(real, f"name: chain\ncharacters: [X, Y]\nevents:\n{events}")
+    result = generate(scene, db, graph, paths, n=16, seed=1, config=SynthesisConfig(samples_per_cycle=1000), workers=2)
+    worst = max(m["residuals_after"]["eq8_distance"]["max"] for m in result.metrics)
+    assert worst < 0.005

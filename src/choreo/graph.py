@@ -961,7 +961,7 @@ def _prune(N: int, roles: _Roles, idle: np.ndarray, src: np.ndarray, dst: np.nda
 
 # ---------------------------------------------------------------------------- assembling motion
 def assemble(db, frames: np.ndarray, blend_frames: int = 0,
-             origin: np.ndarray | None = None) -> tuple[Motion, np.ndarray]:
+             origin: np.ndarray | None = None, keep: np.ndarray | None = None) -> tuple[Motion, np.ndarray]:
     """One continuous motion from a sequence of database frames (a walk or an expanded path).
 
     ``frames (n,)``: frame indices; wherever ``frames[k] != frames[k-1] + 1`` there is a jump
@@ -971,7 +971,9 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
     keeps its own ground frame, or is placed on ``origin (3,)`` (x, z, heading) when given.
 
     ``blend_frames > 0`` fades each jump's pose offset out over that many frames (cosine); the
-    pose relative to the ground frame is blended, the ground trajectory is not.
+    pose relative to the ground frame is blended, the ground trajectory is not.  ``keep``
+    (positions in ``frames``, any order): frames whose pose no blend may touch (a contact frame
+    shortly after a jump stays as captured: the fade ends before it).
 
     Returns the motion (root positions in metres, world frame) and its ground frames ``(n, 3)``.
     :func:`assemble_positions` gives the world joint positions of such motions faster, and
@@ -982,10 +984,14 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
     # pose relative to each frame's own ground frame: hips position and rotations (joint 0 turned)
     hips_local, rot = _local_poses(db, frames)
     if blend_frames > 0 and len(jpos):
-        f, hips_f, rot_f = _blend(db, frames, jpos, take, blend_frames)
+        f, hips_f, rot_f = _blend(db, frames, jpos, take, blend_frames, keep=_positions(keep))
         hips_local[f], rot[f] = hips_f, rot_f
     root, rot = _world_pose(hips_local, rot, ground_out)
     return Motion.from_root(db.skeleton, rot, root, db.fps), ground_out
+
+
+def _positions(keep) -> np.ndarray | None:
+    return None if keep is None else np.unique(np.asarray(keep, np.int64))
 
 
 def assemble_ground(db, frames: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
@@ -995,14 +1001,16 @@ def assemble_ground(db, frames: np.ndarray, origin: np.ndarray | None = None) ->
 
 def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 0,
                        origins: Sequence[np.ndarray | None] | None = None,
-                       exact: Sequence[np.ndarray] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+                       exact: Sequence[np.ndarray] | None = None,
+                       keep: Sequence[np.ndarray] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """World joint positions ``(n, J, 3)`` (m) and ground frames ``(n, 3)`` of the motion that
     :func:`assemble` builds from each frame sequence, without building it.
 
     ``sequences``: frame sequences ``(n_s,)`` (one per character of a candidate, say), each
     assembled on its own with ``origins[s]`` (``None``: its own ground frame) and the same
-    ``blend_frames``.  Per sequence, the positions equal
-    ``assemble(db, frames, blend_frames, origin)[0].global_positions()`` to rounding (1e-14 m),
+    ``blend_frames`` (and ``keep[s]``, frames no blend touches, as :func:`assemble` takes them).
+    Per sequence, the positions equal
+    ``assemble(db, frames, blend_frames, origin, keep)[0].global_positions()`` to rounding (1e-14 m),
     and bit for bit at the frame indices ``exact[s]`` (any number, repeats allowed), which
     are computed that way; the ground frames are the same bit for bit.
 
@@ -1022,9 +1030,10 @@ def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 
     seqs = [np.asarray(f, dtype=np.int64) for f in sequences]
     origins = [None] * len(seqs) if origins is None else list(origins)
     exact = [()] * len(seqs) if exact is None else list(exact)
-    if not len(origins) == len(exact) == len(seqs):
-        raise ValueError(f"assemble_positions: {len(seqs)} sequences but {len(origins)} origins "
-                         f"and {len(exact)} exact frame lists")
+    keep = [()] * len(seqs) if keep is None else list(keep)
+    if not len(origins) == len(exact) == len(keep) == len(seqs):
+        raise ValueError(f"assemble_positions: {len(seqs)} sequences but {len(origins)} origins, "
+                         f"{len(exact)} exact and {len(keep)} kept frame lists")
     if not seqs:
         return []
     lengths = np.array([len(f) for f in seqs])
@@ -1037,7 +1046,9 @@ def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 
     hips_ex, rot_ex = _local_poses(db, frames[ex])
     f, hips, rot = np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, J, 4))
     if blend_frames > 0 and len(jpos):
-        f, hips, rot = _blend(db, frames, jpos, take, blend_frames, end, _inner_joints(db.skeleton.parents))
+        kept = np.unique(np.concatenate([np.zeros(0, np.int64)] + [np.arange(n)[np.asarray(k, np.int64)] + s
+                                                                   for k, s, n in zip(keep, starts, lengths)]))
+        f, hips, rot = _blend(db, frames, jpos, take, blend_frames, end, _inner_joints(db.skeleton.parents), kept)
         k = np.minimum(np.searchsorted(f, ex), len(f) - 1)
         blended = f[k] == ex
         hips_ex[blended], rot_ex[blended] = hips[k[blended]], rot[k[blended]]
@@ -1201,6 +1212,15 @@ def blend_weights(k: np.ndarray, blend_frames: int) -> np.ndarray:
     return np.where(k < blend_frames, 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, blend_frames) / blend_frames)), 0.0)
 
 
+def _fade_weights(k: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """:func:`blend_weights` with a fade length per entry (``K`` of 0: no offset at all); the same
+    arithmetic, so the same bits where ``K`` is the shared length."""
+    k = np.asarray(k, float)
+    K = np.broadcast_to(np.asarray(K, float), k.shape)
+    Ks = np.where(K > 0, K, 1.0)
+    return np.where((k < K) & (K > 0), 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, Ks) / Ks)), 0.0)
+
+
 def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Hips position in the ground frame ``(m, 3)`` and rotations ``(m, J, 4)`` (joint 0 relative
     to the ground heading) of frames ``f (m,)``."""
@@ -1233,7 +1253,7 @@ def _fade(drot: np.ndarray, w: np.ndarray, owner: np.ndarray | None = None) -> n
 
 
 def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
-           end: np.ndarray | None = None, joints: np.ndarray | None = None
+           end: np.ndarray | None = None, joints: np.ndarray | None = None, keep: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Offset blending in ground-relative pose space (see :func:`assemble`), on the frames it touches.
 
@@ -1251,14 +1271,22 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
     :func:`assemble_positions`): ``end (m,)`` is then where each jump's sequence ends
     (exclusive), and neither an offset nor a chain runs past it.  ``joints``: blend only these
     joints' rotations (default all); the others keep their frame's own -- enough for joint
-    positions, which never depend on the rotation of a joint without children.  Returns
+    positions, which never depend on the rotation of a joint without children.  ``keep``
+    (increasing positions in ``frames``): frames no blend may touch (contact frames, whose poses
+    the interactions are measured on): a jump fewer than ``K`` frames before one fades out over
+    that many frames instead (none when the jump lands on it).  Returns
     ``f (p,)``, the positions in ``frames`` that a blend touches (increasing), and the blended
     pose there as :func:`_local_poses` gives poses: hips ``(p, 3)``, rotations ``(p, J, 4)``.
     """
     n = len(frames)
     end = np.full(len(jpos), n) if end is None else np.asarray(end)
     sub = slice(None) if joints is None else np.asarray(joints)
-    reach = np.minimum(np.minimum(np.append(jpos[1:], n), end) - jpos, K)  # frames each offset covers
+    Kj = np.full(len(jpos), int(K))  # each jump's fade length
+    if keep is not None and len(keep):
+        keep = np.asarray(keep, np.int64)
+        nxt = np.minimum(np.searchsorted(keep, jpos), len(keep) - 1)
+        Kj = np.where(keep[nxt] >= jpos, np.minimum(Kj, keep[nxt] - jpos), Kj)
+    reach = np.minimum(np.minimum(np.append(jpos[1:], n), end) - jpos, Kj)  # frames each offset covers
     owner = np.repeat(np.arange(len(jpos)), reach)
     first = np.cumsum(reach) - reach  # where each jump's own frame is in f
     age = np.arange(len(owner)) - first[owner]
@@ -1274,15 +1302,17 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
         h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[ta[o]]))
         s_hips[o] = 2 * s_hips[o] - h1
         s_rot[o] = qmul(s_rot[o], qmul(qconj(r1[:, sub]), s_rot[o]))
-    hips_b, inv_b = hips[first], qconj(rot[first][:, sub])  # the pose each jump lands on
+    hips_b, rot_b = _local_poses(db, frames[jpos])  # the pose each jump lands on
+    inv_b = qconj(rot_b[:, sub])
     dpos = s_hips - hips_b
     drot = qmul(s_rot, inv_b)
     gap = np.diff(jpos, prepend=-K)
-    chained = (gap < K) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
+    K_prev = np.append(K, Kj[:-1])
+    chained = (gap < K_prev) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
     ids = np.arange(len(jpos))
     link = ids - np.maximum.accumulate(np.where(chained, 0, ids))  # 0 unchained, 1 chained to an unchained jump, ...
     if link.max(initial=0) > 0:
-        w_gap = blend_weights(gap, K)  # what is left of the previous offset at each jump
+        w_gap = _fade_weights(gap, K_prev)  # what is left of the previous offset at each jump
         by_link = np.argsort(link, kind="stable")
         bounds = np.searchsorted(link[by_link], np.arange(1, link.max() + 2))
         for lo, hi in zip(bounds[:-1], bounds[1:]):
@@ -1290,7 +1320,7 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
             w = w_gap[x]
             dpos[x] = (s_hips[x] + w[:, None] * dpos[x - 1]) - hips_b[x]
             drot[x] = qmul(qmul(_fade(drot[x - 1], w), s_rot[x]), inv_b[x])
-    w = blend_weights(age, K)
+    w = _fade_weights(age, Kj[owner])
     hips = hips + w[:, None] * dpos[owner]
     rot[:, sub] = qmul(_fade(drot, w, owner), rot[:, sub])
     return f, hips, rot

@@ -1421,6 +1421,31 @@ class CandidateScene:
     edited: EditResult | None
 
 
+def _contact_offsets(db) -> list[np.ndarray]:
+    """Per database clip, the frames (from the clip's first) at which a captured or composed pair
+    it belongs to makes contact: the poses the interactions are measured on (Eq. 6 and 8), which
+    assembly keeps unblended (:func:`choreo.graph.assemble`'s ``keep``).  Made once per database."""
+    from .graph import _db_table
+
+    def build(db):
+        index = {c["id"]: i for i, c in enumerate(db.clips)}
+        per: list[set[int]] = [set() for _ in db.clips]
+        for p in db.pairs:
+            for role in ("active", "responsive"):
+                clip = index.get(p.get(role))
+                if clip is not None and p.get(f"{role}_contact") is not None:
+                    per[clip].add(int(p[f"{role}_contact"]))
+        return [np.array(sorted(x), np.int64) for x in per]
+    return _db_table(db, "contact_offsets", build)
+
+
+def _kept_frames(db, spans) -> np.ndarray:
+    """Track frames that blending leaves as captured: the contact frames of the clips placed at
+    ``spans`` ``(node or event, first frame in the track, clip)``."""
+    offsets = _contact_offsets(db)
+    return np.concatenate([np.zeros(0, np.int64)] + [int(first) + offsets[int(clip)] for _, first, clip in spans])
+
+
 def assemble_candidate(db, graph, paths, cascade: Cascade, selection: Selection,
                        config: SynthesisConfig = SynthesisConfig(), timing: dict[str, float] | None = None
                        ) -> CandidateScene:
@@ -1449,7 +1474,8 @@ def assemble_candidate(db, graph, paths, cascade: Cascade, selection: Selection,
         exact = [[it.k for it in inters if it.i == c] + [it.l for it in inters if it.j == c]
                  for c in range(len(plans))]
         assembled = assemble_positions(db, [p.frames for p in plans], blend_frames=int(graph.blend_frames),
-                                       origins=[p.origin for p in plans], exact=exact)
+                                       origins=[p.origin for p in plans], exact=exact,
+                                       keep=[_kept_frames(db, p.spans) for p in plans])
     else:
         assembled = [(None, assemble_ground(db, p.frames, p.origin)) for p in plans]
     tracks = [Track(name, ground, plan.t0 + np.arange(len(plan.frames)) / db.fps, pos)
@@ -1831,6 +1857,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     if config.positions:  # per-database tables, made once (here, so that forked workers share them)
         t0 = time.perf_counter()
         prepare_assembly(db)
+        _contact_offsets(db)
         timing["assembly"] += time.perf_counter() - t0
     for i, rec in enumerate(_candidate_records(ctx, n, workers, progress)):
         node_choice[i], path[i], closure[i] = rec.node_choice, rec.path, rec.closure
@@ -2167,7 +2194,8 @@ def rebuild_candidate(result: GenerateResult, index: int, db, paths, edited: boo
             nf += b - a
             prev_clip = clip
         frames = np.concatenate(pieces).astype(np.int64)
-        motion, ground = assemble(db, frames, blend_frames=result.blend_frames, origin=result.track_origin[index, c])
+        motion, ground = assemble(db, frames, blend_frames=result.blend_frames, origin=result.track_origin[index, c],
+                                  keep=_kept_frames(db, [(eid, first, clip) for eid, clip, first in clips]))
         times = result.track_t0[index, c] + np.arange(len(frames)) / result.fps
         k = index * C + c
         lo, hi = int(result.edit_ptr[k]), int(result.edit_ptr[k + 1])
