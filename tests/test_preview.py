@@ -167,3 +167,13 @@ def test_export_scene_writes_the_pictures(tmp_path):
     gif = export_scene(scene, "gif", tmp_path / "p.gif")[0]
     with Image.open(gif) as im:
         assert im.n_frames == 6  # 12 frames at 30 fps shown at 15 fps
+
+
+def test_labels_say_who_does_it_to_whom():
+    punch = {"id": "jab", "verb": "punch", "characters": ["Mike", "John"], "objects": ["John"]}
+    assert preview._who(punch) == "Mike -> John"
+    assert (preview._tag(punch, "Mike"), preview._tag(punch, "John")) == ("punch", "hit")
+    throw = {"id": "t", "verb": "throw", "characters": ["Ann", "Ben"], "objects": ["Ben"]}
+    assert preview._tag(throw, "Ben") == "catch"
+    bow = {"id": "b", "verb": "bow", "characters": ["Ann", "Ben"], "objects": []}
+    assert preview._who(bow) == "Ann, Ben" and preview._tag(bow, "Ben") == "bow"

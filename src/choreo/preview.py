@@ -298,7 +298,19 @@ def _event_frame(ev: dict) -> int:
 
 
 def _who(ev: dict) -> str:
-    return ", ".join(ev["characters"])
+    """The event's participants, ``Mike -> John`` when it has objects (who does it to whom)."""
+    objects = list(ev.get("objects") or ())
+    if not objects:
+        return ", ".join(ev["characters"])
+    return ", ".join(c for c in ev["characters"] if c not in objects) + " -> " + ", ".join(objects)
+
+
+#: What an event's object does, as its panel tag says it (the subjects' tag is the verb).
+_OBJECT_TAGS = {"punch": "hit", "kick": "hit", "slash": "hit", "throw": "catch", "comfort": "comforted"}
+
+
+def _tag(ev: dict, name: str) -> str:
+    return _OBJECT_TAGS.get(ev["verb"], ev["verb"]) if name in (ev.get("objects") or ()) else ev["verb"]
 
 
 class _Timeline:
@@ -469,7 +481,8 @@ def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = 
     lift = 3 * letters.points  # labels sit 3 points above the head
     clock_xy = (0.01 * style.width, (1 - 0.985) * stage_h)
     status_xy = (0.01 * style.width, (1 - 0.935) * stage_h)
-    longest = max(len(n) for n in scene.characters) + 2 + max([len(e["verb"]) for e in scene.events], default=0)
+    longest = max(len(n) for n in scene.characters) + 2 + max(
+        [len(_tag(e, n)) for e in scene.events for n in e["characters"]], default=0)
     centre, half = view.framing(style.width / stage_h, scene.fps, view.label_fraction(style.width, longest))
     starts = np.array([e["start_frame"] for e in scene.events], dtype=int)
     stops = np.array([e["stop_frame"] for e in scene.events], dtype=int)
@@ -480,7 +493,8 @@ def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = 
         tags = [""] * len(scene.characters)
         for i in np.flatnonzero(active):
             for c in members[i]:
-                tags[c] = f"{tags[c]}, {scene.events[i]['verb']}" if tags[c] else scene.events[i]["verb"]
+                t = _tag(scene.events[i], scene.characters[c])
+                tags[c] = f"{tags[c]}, {t}" if tags[c] else t
         stage.show(f, tags=tags)
         stage.frame_to(centre[f], half[f])
         pixels = _draw(canvas, (stage_h, style.width))
@@ -625,7 +639,7 @@ def export_contact_sheet(scene: SceneMotion, path: str | os.PathLike, *,
     """Write a PNG with one panel per scripted event, at its contact frame (else its middle frame).
 
     Panels (``panel_width x panel_height`` inches at ``dpi``, in :func:`sheet_grid` rows and
-    columns, events in scene order) show every character from the scene's camera, framed on
+    columns, events in the order their shown frames come) show every character from the scene's camera, framed on
     the event's participants; the others are drawn pale.  Each panel is labelled with the
     event's id, verb, participants, time and frame.  The scene's metadata is stored as JSON in
     the PNG's ``Description`` text chunk.  ``ValueError`` for a scene without events.
@@ -638,7 +652,7 @@ def export_contact_sheet(scene: SceneMotion, path: str | os.PathLike, *,
                  facecolor=style.background)
     FigureCanvasAgg(fig)
     title_in = 0.55  # inches of each panel kept for its three label lines
-    for i, ev in enumerate(scene.events):
+    for i, ev in enumerate(sorted(scene.events, key=_event_frame)):  # (a stable sort: ties in scene order)
         r, c = divmod(i, cols)
         x0, y0 = c / cols, 1.0 - (r + 1) / rows
         w, h = 1.0 / cols, 1.0 / rows
@@ -651,12 +665,12 @@ def export_contact_sheet(scene: SceneMotion, path: str | os.PathLike, *,
         view = _View(scene, style, positions, camera)
         stage = _Stage(ax, view)
         stage.show(frame, faded=[k for k in range(len(scene.characters)) if k not in who],
-                   tags=[ev["verb"] if k in who else "" for k in range(len(scene.characters))])
+                   tags=[_tag(ev, scene.characters[k]) if k in who else "" for k in range(len(scene.characters))])
         lo, hi = view.box(who, frame)
         lo, hi = lo - style.margin, hi + style.margin
         bbox = ax.get_position()
         aspect = (bbox.width * cols * style.panel_width) / (bbox.height * rows * style.panel_height)
-        longest = max(len(scene.characters[k]) for k in who) + 2 + len(ev["verb"])
+        longest = max(len(scene.characters[k]) + 2 + len(_tag(ev, scene.characters[k])) for k in who)
         frac = view.label_fraction(bbox.width * cols * style.panel_width * style.dpi, longest)
         half_h = max((hi[1] - lo[1]) / 2, (hi[0] - lo[0]) / 2 / aspect / (1.0 - frac), style.min_height / 2)
         stage.frame_to((lo + hi) / 2, np.array([half_h * aspect, half_h]))

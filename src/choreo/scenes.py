@@ -65,7 +65,7 @@ def scene_motion(result, index: int, db, paths, spec_text: str = "", extra: dict
         w = where[ev.id]
         start, stop = max(0, w["start"]), min(total, max(w["stop"], w["start"] + 1))
         contact = w["contact"] if w["contact"] is not None and start <= w["contact"] < stop else None
-        events.append({"id": ev.id, "verb": ev.verb, "characters": list(ev.participants),
+        events.append({"id": ev.id, "verb": ev.verb, "characters": list(ev.participants), "objects": list(ev.objects),
                        "start_frame": int(start), "stop_frame": int(stop), "contact_frame": contact})
     metadata = {
         "spec": spec_text, "seed": int(result.seed), "database_key": result.database_key,
