@@ -173,3 +173,14 @@ def test_earlier_top_folders_are_cleared_unless_they_hold_other_files(tmp_path):
     assert _clear_outputs([ours, theirs, tmp_path / "top3"]) == [theirs]
     assert not ours.exists()
     assert sorted(p.name for p in theirs.iterdir()) == ["notes.txt", "scene_0009.glb", "scene_0009_Anna.bvh"]
+
+
+@pytest.mark.parametrize("weights, says", [
+    ("collision=1,collision=9", "collision is given twice"),
+    ("preference=1", "names among"),  # preferences come with the ranking API only
+    ("spatial_energy=0,temporal_energy=0,residual_spatial=0,residual_temporal=0,collision=0,diversity=0",
+     "every weight is 0"),
+])
+def test_weights_that_cannot_mean_what_they_say_are_refused(weights, says, tmp_path, capsys):
+    assert _exit_code(["rank", str(tmp_path), "--weights", weights]) == 2
+    assert says in capsys.readouterr().err

@@ -439,7 +439,8 @@ def _parse_weights(text: str | None):
 
     if not text:
         return PlausibilityWeights()
-    names = {f.name for f in fields(PlausibilityWeights)}
+    # the preference term needs the user's preferences, which only the ranking API takes
+    names = {f.name for f in fields(PlausibilityWeights)} - {"preference"}
     values = {}
     for item in text.split(","):
         key, sep, val = item.partition("=")
@@ -447,14 +448,20 @@ def _parse_weights(text: str | None):
         if not sep or key not in names:
             raise SystemExit(_fail(f"--weights {text!r}: expected name=value pairs with names among "
                                    f"{', '.join(sorted(names))}"))
+        if key in values:
+            raise SystemExit(_fail(f"--weights {text!r}: {key} is given twice"))
         try:
             values[key] = float(val)
         except ValueError:
             raise SystemExit(_fail(f"--weights: {val!r} for {key} is not a number"))
     try:
-        return PlausibilityWeights(**values)
+        weights = PlausibilityWeights(**values)
     except ValueError as e:
         raise SystemExit(_fail(str(e)))
+    if not weights.vector().any():
+        raise SystemExit(_fail(f"--weights {text!r}: every weight is 0, so every scene would cost the same; "
+                               "give at least one weight above 0"))
+    return weights
 
 
 def _load_generated(args: argparse.Namespace, directory: Path):
