@@ -292,7 +292,7 @@ MALFORMED = [
     ("frames-absurd", lambda t: edit(t, 17, "Frames: 1000000000000"), 17, "is more than the 10000000-frame limit"),
     ("frames-astronomical", lambda t: edit(t, 17, "Frames: " + "9" * 40), 17, "-frame limit"),
     ("frames-too-many-strict", lambda t: edit(t, 17, "Frames: 6"), 17,
-     "Frames: 6 (line 17) but the file has 5 rows of motion data (lines 19-23); pass strict=False"),
+     "Frames: 6 (line 17) but the file has 5 rows of motion data (lines 19-23); 'choreo bvh info --lenient'"),
     ("frames-too-few-strict", lambda t: edit(t, 17, "Frames: 4"), 17, "Frames: 4 (line 17) but the file has 5 rows"),
     ("frames-zero", lambda t: edit(t, 17, "Frames: 0"), 17, "Frames: 0; a motion needs at least one frame"),
     ("frames-negative", lambda t: edit(t, 17, "Frames: -5"), 17, "Frames: '-5' is not a whole number"),
@@ -671,3 +671,12 @@ def test_real_file_round_trip_within_a_tenth_of_a_millimetre(rel):
         err_m = np.abs(r.global_positions() - g).max() * unit
         assert err_m <= 1e-4, f"{rel} ({order}): joint positions differ by {err_m:.2e} m"
         assert r.n_frames == m.n_frames and r.fps == pytest.approx(m.fps, rel=1e-8)
+
+
+def test_a_pipe_is_refused_instead_of_read_forever(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.bvh"
+    os.mkfifo(fifo)
+    with pytest.raises(BVHError, match="not a regular file"):
+        read_bvh(fifo)

@@ -51,6 +51,15 @@ def test_corrupted_arrays_detected(entry):
         cache.load(root, "thing", key, 1)
 
 
+def test_edited_records_detected(entry):
+    root, key, d = entry
+    record = json.loads((d / "meta.json").read_text(encoding="utf-8"))
+    record["meta"]["fps"] = 60.0  # still valid JSON, arrays untouched
+    (d / "meta.json").write_text(json.dumps(record), encoding="utf-8")
+    with pytest.raises(cache.CacheError, match="records were changed"):
+        cache.load(root, "thing", key, 1)
+
+
 def test_garbage_meta_detected(entry):
     root, key, d = entry
     (d / "meta.json").write_text("{not json", encoding="utf-8")

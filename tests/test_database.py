@@ -141,3 +141,48 @@ def test_cli_reports_a_missing_data_folder(tmp_path, capsys):
         main(["db", "info", "--data", str(tmp_path / "nowhere"), "--cache", str(tmp_path)])
     assert e.value.code == 2
     assert "nowhere" in capsys.readouterr().err
+
+
+def test_a_file_shorter_than_its_labels_loses_those_clips_and_absent_files_are_one_warning(tmp_path):
+    # a user's folder with part of the default data, one file cut short: clips past its end
+    # are left out (they ran into the next take), labels of files not there are one warning
+    import shutil
+
+    from choreo.annotations import load_annotations
+
+    rel = "cmu/mb/018/18_01.bvh"
+    labels = load_annotations().files[rel]
+    lines = (DATA / rel).read_text().splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("Frame Time")) + 1
+    keep = 200  # source frames at 120 fps: 50 canonical frames
+    lines[at - 2] = f"Frames: {keep}"
+    (tmp_path / "data" / "cmu" / "mb" / "018").mkdir(parents=True)
+    (tmp_path / "data" / rel).write_text("\n".join(lines[:at + keep]) + "\n")
+    shutil.copy(DATA / "MANIFEST.tsv", tmp_path / "data" / "MANIFEST.tsv")
+    db, _ = load_or_build(tmp_path / "data", tmp_path / "cache",
+                          BuildOptions(synthesize_reactions=False, idle_clips=False))
+    n = db.n_frames
+    assert 0 < n < max(c.stop for c in labels.clips)
+    assert all(c["stop"] <= n for c in db.clips)
+    assert len(db.clips) == sum(c.stop <= n for c in labels.clips)
+    assert any("runs past the last frame" in e["reason"] for e in db.errors)
+    assert not any("no such file" in e["reason"] for e in db.errors)
+    assert sum("labelled file(s) are not in this data folder" in w for w in db.warnings) == 1
+
+
+@pytest.mark.parametrize("case, says", [
+    ("empty", "it holds no .bvh files"), ("file", "is a file; pass --data"), ("cache", "cannot use the cache folder"),
+])
+def test_cli_data_and_cache_folders_that_cannot_work(case, says, tmp_path, capsys):
+    data, cache_dir = tmp_path / "data", tmp_path / "cache"
+    data.mkdir()
+    if case == "file":
+        data.rmdir()
+        data.write_text("not a folder")
+    if case == "cache":
+        (data / "x.bvh").write_text("HIERARCHY\n")
+        cache_dir.write_text("not a folder")
+    with pytest.raises(SystemExit) as e:
+        main(["db", "info", "--no-preprocess", "--data", str(data), "--cache", str(cache_dir)])
+    assert e.value.code == 2
+    assert says in capsys.readouterr().err

@@ -207,3 +207,52 @@ def test_a_known_skeleton_works_wherever_it_lies(tmp_path, files):
 def test_no_data_folder_is_a_clear_error(tmp_path):
     with pytest.raises(SourceError, match="no such data folder"):
         discover(tmp_path / "missing")
+
+
+@pytest.mark.parametrize("licence, commercial", [
+    ("CC BY-NC 4.0", False), ("Attribution-NonCommercial 4.0 International", False),
+    ("noncommercial research only", False), ("CC BY-NC-SA 4.0", False), ("non-commercial", False),
+    ("CC BY 4.0", True), ("BSD-3-clause", True), ("free for all uses, no restrictions", True),
+])
+def test_non_commercial_licences_are_recognised_however_spelled(licence, commercial):
+    from choreo.sources import _license
+
+    assert _license("cmu_mb", {"license": licence}) == (licence, commercial)
+
+
+def test_a_file_whose_frame_time_makes_it_last_hours_is_refused_before_loading(tmp_path, files):
+    # a 'Frame Time: 5000' would be resampled to ~20 million frames (16 GB): refused, named
+    src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
+    text = src.path.read_text()
+    slow = tmp_path / "slow.bvh"
+    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
+                                 "Frame Time: 5000"))
+    f = describe(slow, tmp_path)
+    assert "slow.bvh" in f.error and "Frame Time" in f.error and "h of capture" in f.error
+    with pytest.raises(SourceError, match="Frame Time"):
+        load_source(f)
+
+
+def test_links_out_of_the_data_folder_are_listed_not_fatal(tmp_path, files):
+    src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
+    (tmp_path / "data").mkdir()
+    shutil.copy(src.path, tmp_path / "data" / "own.bvh")
+    os.symlink(src.path, tmp_path / "data" / "linked.bvh")
+    found = {f.rel_path: f for f in discover(tmp_path / "data")}
+    assert found["own.bvh"].error is None
+    assert "outside the data folder" in found["linked.bvh"].error
+
+
+@pytest.mark.parametrize("manifest, says", [
+    (b"path\tlicense\nx.bvh\n", "MANIFEST.tsv:2: 1 tab-separated fields"),
+    (b"path\tlicense\nx.bvh\t\xff\xfe\n", "MANIFEST.tsv: not UTF-8 text"),
+    (b"path\tlicense\nx.bvh\t" + b"a" * 200_000 + b"\n", "MANIFEST.tsv: not a readable table"),
+    (None, "MANIFEST.tsv: cannot read it"),  # a folder of that name
+])
+def test_a_broken_manifest_is_a_source_error_naming_it(manifest, says, tmp_path):
+    if manifest is None:
+        (tmp_path / "MANIFEST.tsv").mkdir()
+    else:
+        (tmp_path / "MANIFEST.tsv").write_bytes(manifest)
+    with pytest.raises(SourceError, match=says):
+        discover(tmp_path)

@@ -595,8 +595,8 @@ def parse_bvh(source: str | bytes, path: str = "<string>", strict: bool = True) 
         if not rows:
             raise BVHError(path, frames_line, said)
         if strict:
-            raise BVHError(path, frames_line, f"{said}; pass strict=False (choreo bvh info --lenient) to read "
-                           "every row")
+            raise BVHError(path, frames_line, f"{said}; 'choreo bvh info --lenient' (strict=False in "
+                           "choreo.bvh) reads every row")
         notes.append(f"{said}; read all {len(rows)}")
     J = len(h.names)
     if data.shape[0] * J > MAX_FRAME_JOINTS:
@@ -610,6 +610,12 @@ def parse_bvh(source: str | bytes, path: str = "<string>", strict: bool = True) 
 def read_bvh(path: str | os.PathLike, strict: bool = True) -> BVH:
     """Read and parse a BVH file; :class:`BVHError` for anything unreadable (see :func:`parse_bvh`)."""
     p = Path(path)
+    try:
+        special = p.exists() and not p.is_file() and not p.is_dir()  # a pipe or a device: reading could block
+    except (OSError, ValueError):
+        special = False  # (open below says what is wrong)
+    if special:
+        raise BVHError(str(p), None, "not a regular file (a pipe or a device?); give a .bvh file")
     try:
         with open(p, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)

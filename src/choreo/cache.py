@@ -103,6 +103,7 @@ def save(cache_dir: Path, kind: str, key: str, version: int, arrays: Mapping[str
             "arrays_bytes": npz.stat().st_size,
             "meta": dict(meta),
         }
+        record["meta_sha256"] = _meta_sha256(record["meta"])
         (tmp / "meta.json").write_text(json.dumps(record, sort_keys=True), encoding="utf-8")
         if final.exists():
             shutil.rmtree(final, ignore_errors=True)
@@ -155,7 +156,14 @@ def load(cache_dir: Path, kind: str, key: str, version: int,
     meta = record.get("meta")
     if not isinstance(meta, dict):
         raise CacheError(f"{meta_path}: 'meta' is not an object")
+    if "meta_sha256" in record and _meta_sha256(meta) != record["meta_sha256"]:  # (entries before it: none)
+        raise CacheError(f"{meta_path}: checksum mismatch (its records were changed)")
     return arrays, meta
+
+
+def _meta_sha256(meta: Mapping[str, Any]) -> str:
+    """Checksum of an entry's records, as JSON with sorted keys (what meta.json holds)."""
+    return hashlib.sha256(json.dumps(meta, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 def prune(cache_dir: Path, kind: str, keep_key: str) -> list[Path]:

@@ -65,7 +65,11 @@ def _load_db(args: argparse.Namespace, rebuild: bool = False):
     from . import config
     from .database import BuildOptions, load_or_build
 
+    from .sources import SourceError
+
     data = config.data_path(args.data)
+    if data.exists() and not data.is_dir():
+        raise SystemExit(_fail(f"data folder {data} is a file; pass --data with the folder that holds the BVH files"))
     if not data.is_dir():
         raise SystemExit(_fail(f"data folder {data} does not exist; pass --data DIR or set CHOREO_DATA"))
     options = BuildOptions(include_noncommercial=not args.no_noncommercial)
@@ -77,7 +81,21 @@ def _load_db(args: argparse.Namespace, rebuild: bool = False):
         def progress(done: int, total: int, label: str) -> None:
             bar.update(task, completed=done, total=total, label=label)
 
-        db, report = load_or_build(data, config.cache_path(args.cache), options, progress=progress, rebuild=rebuild)
+        try:
+            db, report = load_or_build(data, config.cache_path(args.cache), options, progress=progress,
+                                       rebuild=rebuild)
+        except SourceError as e:
+            raise SystemExit(_fail(f"cannot build the database from {data}: {e}"))
+        except OSError as e:  # the cache folder: a file in its place, no permission ...
+            raise SystemExit(_fail(f"cannot use the cache folder {config.cache_path(args.cache)}: {e}; "
+                                   "pass --cache with a folder you can write"))
+    if db.n_frames == 0:
+        for e in db.errors[:10]:
+            _err.print(f"[yellow]not loaded[/yellow]: {escape(e['file'])}: {escape(e['reason'])}", soft_wrap=True,
+                       highlight=False)
+        found = len({e["file"] for e in db.errors if e["file"] != "annotations"})
+        raise SystemExit(_fail(f"no motion could be loaded from {data}: " + (
+            f"none of its {found} BVH file(s) could be used (above)" if found else "it holds no .bvh files")))
     if "cache_problem" in report:
         _err.print(f"[yellow]cache not used[/yellow]: {escape(report['cache_problem'])} -- rebuilt it", soft_wrap=True)
     return db, report

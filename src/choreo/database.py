@@ -271,10 +271,16 @@ def build(files: list[SourceFile], options: BuildOptions = BuildOptions(),
         warnings.extend(f"{sf.rel_path}: {w}" for w in sf.warnings)
 
     n_frames = {sf.rel_path: m.n_frames for sf, m in motions}
-    problems = check_against_frames(annotations, n_frames)
+    in_folder = {sf.rel_path for sf in files}
+    absent = sorted(rel for rel in annotations.files if rel not in in_folder)
+    if absent:  # a data folder with part of the default data: those labels simply have no file here
+        warnings.append(f"annotations: {len(absent)} labelled file(s) are not in this data folder, so their labels "
+                        f"are not used (e.g. {', '.join(absent[:3])})")
+    problems = check_against_frames(annotations, n_frames)  # (files that failed to load have their own error)
     loaded = set(n_frames)
     for p in problems:
-        errors.append({"file": "annotations", "reason": p})
+        if "no such file in the motion data" not in p:
+            errors.append({"file": "annotations", "reason": p})
 
     rotations, roots, takes, starts = [], [], [], []
     cursor = 0
@@ -298,9 +304,12 @@ def build(files: list[SourceFile], options: BuildOptions = BuildOptions(),
         if rel not in loaded:
             continue
         base = takes[take_of_file[rel]]["start"]
+        n = n_frames[rel]
         for a, b in entry.exclude:
-            excluded_ranges.append((base + a, base + b))
+            excluded_ranges.append((base + min(a, n), base + min(b, n)))
         for c in entry.clips:
+            if c.stop > n:  # reported above: the file is shorter than its labels (another version of it?)
+                continue
             clips.append(_clip_record(c, take_of_file[rel], base))
 
     pairs: list[dict] = []

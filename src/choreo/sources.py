@@ -87,6 +87,11 @@ _CMU_INDEX = "cmu/cmu-mocap-index-text.txt"
 _CMU_DEFAULT_FPS = 120.0
 
 
+#: Longest capture one file may hold (s): resampled to 30 fps, a file claiming more (a wrong
+#: 'Frame Time') would take gigabytes of memory.
+MAX_SOURCE_SECONDS = 3 * 3600.0
+
+
 class SourceError(ValueError):
     """A source file that cannot be used; the message names the file and what is wrong."""
 
@@ -142,12 +147,26 @@ class SourceFile:
 # --------------------------------------------------------------------------- tables in the data folder
 
 
+def _read_table(path: Path, read):
+    """``read(file)`` of a table in the data folder; a file that cannot be read as UTF-8 CSV text
+    is a :class:`SourceError` naming it."""
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            return read(fh)
+    except UnicodeDecodeError as e:
+        raise SourceError(f"{path}: not UTF-8 text (byte {e.object[e.start]:#04x} at position {e.start}); "
+                          "save it as UTF-8") from None
+    except csv.Error as e:
+        raise SourceError(f"{path}: not a readable table ({e})") from None
+    except OSError as e:
+        raise SourceError(f"{path}: cannot read it ({e.strerror or e})") from None
+
+
 def _read_manifest(data_dir: Path) -> dict[str, dict[str, str]]:
     path = data_dir / "MANIFEST.tsv"
     if not path.exists():
         return {}
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        rows = list(csv.reader(fh, delimiter="\t"))
+    rows = _read_table(path, lambda fh: list(csv.reader(fh, delimiter="\t")))
     if not rows or "path" not in rows[0]:
         raise SourceError(f"{path}:1: expected a header row with a 'path' column (tab separated)")
     head = rows[0]
@@ -165,15 +184,16 @@ def _read_manifest(data_dir: Path) -> dict[str, dict[str, str]]:
 @lru_cache(maxsize=8)
 def _cmu_framerates(path: Path, mtime: float) -> dict[str, float]:
     out: dict[str, float] = {}
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        for n, rec in enumerate(csv.DictReader(fh), start=2):
-            try:
-                s, t, r = int(rec["Subject"]), int(rec["Trial #"]), float(rec["framerate"])
-            except (KeyError, TypeError, ValueError):
-                raise SourceError(
-                    f"{path}:{n}: expected integer 'Subject', 'Trial #' and a numeric 'framerate'"
-                ) from None
-            out[f"{s:02d}_{t:02d}"] = r
+    for n, rec in enumerate(_read_table(path, lambda fh: list(csv.DictReader(fh))), start=2):
+        try:
+            s, t, r = int(rec["Subject"]), int(rec["Trial #"]), float(rec["framerate"])
+        except (KeyError, TypeError, ValueError):
+            raise SourceError(
+                f"{path}:{n}: expected integer 'Subject', 'Trial #' and a numeric 'framerate'"
+            ) from None
+        if not 1.0 <= r <= 2000.0:  # (NaN fails too)
+            raise SourceError(f"{path}:{n}: framerate {r:g} is not a capture rate (1 to 2000 frames a second)")
+        out[f"{s:02d}_{t:02d}"] = r
     return out
 
 
@@ -184,7 +204,11 @@ def _cmu_index(path: Path, mtime: float) -> tuple[dict[str, str], dict[int, str]
     subjects: dict[int, str] = {}
     head = re.compile(r"^Subject #(\d+)\s*\((.*)\)\s*$")
     row = re.compile(r"^(\d+)_(\d+)\t(.*)$")
-    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+    try:  # descriptions only: a stray byte is replaced, not fatal
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as e:
+        raise SourceError(f"{path}: cannot read it ({e.strerror or e})") from None
+    for line in text.splitlines():
         if m := head.match(line):
             subjects[int(m.group(1))] = m.group(2)
         elif m := row.match(line):
@@ -300,11 +324,18 @@ def _lead_in_frames(bvh: BVH, kind: str, fps: float, mpu: float) -> int:
     return min(n, bvh.n_frames - 1)
 
 
+def _non_commercial(licence: str) -> bool:
+    """Whether a licence text restricts use to non-commercial purposes, however it is spelled:
+    'CC BY-NC 4.0', 'Attribution-NonCommercial 4.0 International', 'non-commercial only', 'NC'."""
+    words = re.findall(r"[A-Z]+", licence.upper())
+    letters = "".join(words)
+    return "NC" in words or "NONCOMMERCIAL" in letters or "BYNC" in letters
+
+
 def _license(kind: str, row: dict | None) -> tuple[str, bool]:
     if row is not None and row.get("license", "").strip():
         lic = row["license"].strip()
-        nc = "NC" in lic.replace("-", " ").split() or "NON-COMMERCIAL" in lic.upper() or "BY-NC" in lic.upper()
-        return lic, not nc
+        return lic, not _non_commercial(lic)
     if kind == "bandai":
         return ("CC BY-NC 4.0 (Bandai Namco Research Inc.) - NON-COMMERCIAL only "
                 "(by skeleton kind; not in MANIFEST.tsv)"), False
@@ -318,7 +349,7 @@ def describe(path: Path, data_dir: Path, manifest: dict[str, dict[str, str]] | N
     try:
         rel = path.relative_to(data_dir).as_posix()
     except ValueError:
-        raise SourceError(f"{path}: not inside the data folder {data_dir}") from None
+        raise SourceError(f"{path}: not inside the data folder {data_dir} (a link out of it?)") from None
     manifest = _read_manifest(data_dir) if manifest is None else manifest
     row = manifest.get(rel)
     base = dict(rel_path=rel, path=path, in_manifest=row is not None,
@@ -349,6 +380,12 @@ def describe(path: Path, data_dir: Path, manifest: dict[str, dict[str, str]] | N
                 partner, performer = pairs[trial]
             if not base["description"]:
                 base["description"] = _cmu_index(index, index.stat().st_mtime)[0].get(trial, "")
+    if bvh.n_frames / fps > MAX_SOURCE_SECONDS:
+        return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
+            f"{path}: {bvh.n_frames} frames at {fps:g} frames a second ({fps_from}) last "
+            f"{bvh.n_frames / fps / 3600:.1f} h, more than {MAX_SOURCE_SECONDS / 3600:g} h of capture in one file: "
+            "its 'Frame Time' is wrong (capture runs at 24-240 frames a second); fix it or leave the file out"),
+            **base)
     return SourceFile(
         kind=kind, license=lic, commercial_ok=ok, trial=trial, partner_trial=partner, performer=performer,
         fps=float(fps), fps_from=fps_from, header_fps=header_fps, metres_per_unit=METRES_PER_UNIT[kind],
@@ -373,7 +410,16 @@ def discover(data_dir: Path) -> list[SourceFile]:
     manifest = _read_manifest(data_dir)
     paths = sorted((p for p in data_dir.rglob("*") if p.suffix.lower() == ".bvh" and p.is_file()),
                    key=lambda p: p.relative_to(data_dir).as_posix())
-    files = [describe(p, data_dir, manifest) for p in paths]
+    files = []
+    for p in paths:
+        if not p.resolve().is_relative_to(data_dir):  # a link to a file outside the data folder
+            rel = p.relative_to(data_dir).as_posix()
+            files.append(SourceFile(rel_path=rel, path=p, in_manifest=rel in manifest, kind="unknown",
+                                    license=_license("unknown", manifest.get(rel))[0], commercial_ok=False,
+                                    error=f"{p}: a link to {p.resolve()}, outside the data folder {data_dir}: "
+                                          "copy the file into the folder instead"))
+            continue
+        files.append(describe(p, data_dir, manifest))
     present = {(f.kind, f.trial) for f in files if f.trial and not f.error}
     keep: dict[str, str] = {}  # trial -> the file that stands for it
     for f in sorted((f for f in files if f.trial and not f.error), key=lambda f: _KIND_PREFERENCE.index(f.kind)):
