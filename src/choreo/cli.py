@@ -34,7 +34,8 @@ def _bvh_info(args: argparse.Namespace) -> int:
     sk = bvh.skeleton
     info = {
         "file": str(args.file),
-        "joints": [n for n, c in zip(sk.names, bvh.channels) if c or n == sk.names[0]],
+        # End Sites are the leaves without channels; a joint written with CHANNELS 0 is still a joint
+        "joints": [n for n, c, leaf in zip(sk.names, bvh.channels, sk.leaves) if c or not leaf or n == sk.names[0]],
         "end_sites": int(sum(1 for c, leaf in zip(bvh.channels, sk.leaves) if not c and leaf)),
         "channels": int(bvh.data.shape[1]),
         "frames": bvh.n_frames,
