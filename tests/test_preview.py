@@ -177,3 +177,16 @@ def test_labels_say_who_does_it_to_whom():
     assert preview._tag(throw, "Ben") == "catch"
     bow = {"id": "b", "verb": "bow", "characters": ["Ann", "Ben"], "objects": []}
     assert preview._who(bow) == "Ann, Ben" and preview._tag(bow, "Ben") == "bow"
+
+
+def test_labels_that_would_overlap_are_lifted_apart():
+    x, y = np.array([0.0, 5.0, 100.0, 2.0]), np.array([10.0, 11.0, 10.0, 10.5])
+    w, h = np.full(4, 40.0), np.full(4, 12.0)
+    lift = preview._lift_apart(x, y, w, h)
+    assert lift[0] == 0 and lift[2] == 0  # the lowest of a crowd stays; one far away stays
+    bottoms = y + lift
+    for i in range(4):
+        for j in range(i + 1, 4):
+            overlap_x = abs(x[i] - x[j]) < (w[i] + w[j]) / 2
+            overlap_y = bottoms[i] < bottoms[j] + h[j] and bottoms[j] < bottoms[i] + h[i]
+            assert not (overlap_x and overlap_y), (i, j)

@@ -289,6 +289,43 @@ class _Stage:
         self.ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
         self.ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
 
+    def spread_labels(self, renderer, which: Sequence[int]) -> None:
+        """Raise the labels ``which`` that would overlap (:func:`_lift_apart`), after :meth:`frame_to`."""
+        if len(which) < 2:
+            return
+        for lb in self.labels:
+            lb.xyann = (0, 3)
+        boxes = [self.labels[c].get_window_extent(renderer) for c in which]
+        x = np.array([(b.x0 + b.x1) / 2 for b in boxes])
+        y = np.array([b.y0 for b in boxes])
+        w = np.array([b.width for b in boxes])
+        h = np.array([b.height for b in boxes])
+        lift = _lift_apart(x, y, w, h) * 72.0 / self.ax.figure.dpi  # display pixels -> points
+        for c, dy in zip(which, lift):
+            self.labels[c].xyann = (0, 3 + dy)
+
+
+def _lift_apart(x: np.ndarray, y: np.ndarray, w: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """How far to raise each label (same units as ``h``) so that no two overlap: labels centred at
+    ``x`` with their bottoms at ``y`` (y up), ``w`` wide and ``h`` tall; the lowest stays, each
+    next one goes up until it clears those already placed.  Two people side by side in a group
+    bow had their names written over each other."""
+    lift = np.zeros(len(x))
+    placed: list[int] = []
+    for i in np.argsort(y, kind="stable"):
+        bottom = y[i]
+        moved = True
+        while moved:
+            moved = False
+            for j in placed:
+                jb = y[j] + lift[j]
+                if abs(x[i] - x[j]) < (w[i] + w[j]) / 2 and bottom < jb + h[j] and jb < bottom + h[i]:
+                    bottom = jb + h[j] + 1e-9
+                    moved = True
+        lift[i] = bottom - y[i]
+        placed.append(int(i))
+    return lift
+
 
 def _event_frame(ev: dict) -> int:
     """The frame that shows an event: its contact, else its middle."""
@@ -499,8 +536,11 @@ def preview_frames(scene: SceneMotion, fps: float = 15.0, style: PreviewStyle = 
         stage.frame_to(centre[f], half[f])
         pixels = _draw(canvas, (stage_h, style.width))
         at = main.transData.transform(view.label[:, f])  # (C, 2) display pixels, y up
-        texts = [(lb.get_text(), (x, stage_h - y - lift), colour, letters.bold, "md")
-                 for lb, (x, y), colour in zip(stage.labels, at, view.colours)]
+        words = [lb.get_text() for lb in stage.labels]
+        size = np.array([letters.bold.getbbox(t)[2:] if t else (0, 0) for t in words], float)
+        up = _lift_apart(at[:, 0], at[:, 1] + lift, size[:, 0], size[:, 1] + 2)
+        texts = [(t, (x, stage_h - y - lift - u), colour, letters.bold, "md")
+                 for t, (x, y), u, colour in zip(words, at, up, view.colours)]
         texts += [(f"{scene.name}   t = {f / scene.fps:6.2f} s / {scene.duration:.2f} s   frame {f}", clock_xy,
                    style.text_colour, letters.mono, "la"),
                   (_status(scene, f, active), status_xy, style.cursor_colour, letters.bold, "la")]
@@ -674,6 +714,7 @@ def export_contact_sheet(scene: SceneMotion, path: str | os.PathLike, *,
         frac = view.label_fraction(bbox.width * cols * style.panel_width * style.dpi, longest)
         half_h = max((hi[1] - lo[1]) / 2, (hi[0] - lo[0]) / 2 / aspect / (1.0 - frac), style.min_height / 2)
         stage.frame_to((lo + hi) / 2, np.array([half_h * aspect, half_h]))
+        stage.spread_labels(fig.canvas.get_renderer(), [k for k in range(len(scene.characters)) if k in who])
         k = "contact" if ev["contact_frame"] is not None else "middle"
         fig.text(x0 + 0.5 * w, y0 + h - 0.08 * label_h, f"{ev['id']}  {ev['verb']}", ha="center", va="top",
                  fontsize=style.font_size + 1, fontweight="bold", color=style.text_colour)
