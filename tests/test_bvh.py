@@ -302,6 +302,7 @@ MALFORMED = [
     ("frame-time-zero", lambda t: edit(t, 18, "Frame Time: 0"), 18, "Frame Time 0 must be a positive number"),
     ("frame-time-negative", lambda t: edit(t, 18, "Frame Time: -0.25"), 18, "Frame Time -0.25 must be a positive"),
     ("frame-time-tiny", lambda t: edit(t, 18, "Frame Time: 1e-300"), 18, "must be a positive number of seconds"),
+    ("frame-time-huge", lambda t: edit(t, 18, "Frame Time: 5e9"), 18, "between 1e-06 and 10000"),
     ("frame-time-text", lambda t: edit(t, 18, "Frame Time: fast"), 18, "Frame Time: 'fast' is not a number"),
     ("frame-time-unit", lambda t: edit(t, 18, "Frame Time: 0.25 s"), 18, "Frame Time: '0.25 s' is not a number"),
     ("frame-time-nan", lambda t: edit(t, 18, "Frame Time: NaN"), 18, "'NaN' is not a finite number"),

@@ -283,3 +283,9 @@ def test_result_round_trips_as_yaml():
 def test_script_against_the_real_database_vocabulary(real_vocabulary, text):
     scene, found = parse_script(text, real_vocabulary)
     assert found == [] and scene is not None
+
+
+def test_one_character_however_a_sentence_capitalises_it():
+    assert events("Mike punches TOM. Tom punches Mike.") == [("punch", ("Mike",), ("Tom",), {}),
+                                                           ("punch", ("Tom",), ("Mike",), {})]
+    assert parse("Mike punches TOM. Tom punches Mike.").characters == ("Mike", "Tom")

@@ -215,10 +215,14 @@ def _bad_number(token: str, what: str) -> str:
     return f"{what}: {_show(token)} is not a number"
 
 
-def _number(token: str, path: str, line: int, what: str) -> float:
+def _number(token: str, path: str, line: int, what: str, own_range: bool = False) -> float:
+    """The number ``token``; beyond :data:`MAX_ABS_VALUE` an error, unless the caller checks a
+    tighter range of its own and says so (``own_range``)."""
     if not _NUMBER.fullmatch(token):
         raise BVHError(path, line, _bad_number(token, what))
     v = float(token)
+    if own_range:
+        return v
     if not abs(v) <= MAX_ABS_VALUE:
         raise BVHError(path, line, f"{what}: {_show(token)} is beyond the {MAX_ABS_VALUE:g} limit; "
                        "the file is probably corrupt")
@@ -578,7 +582,7 @@ def parse_bvh(source: str | bytes, path: str = "<string>", strict: bool = True) 
     if n_frames == 0:
         raise BVHError(path, frames_line, "Frames: 0; a motion needs at least one frame")
     ft_s, ft_line = _header(tok, _FRAME_TIME, "Frame Time:", path)
-    frame_time = _number(ft_s, path, ft_line, "Frame Time")
+    frame_time = _number(ft_s, path, ft_line, "Frame Time", own_range=True)
     if not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
         raise BVHError(path, ft_line, f"Frame Time {ft_s} must be a positive number of seconds per frame "
                        f"between {MIN_FRAME_TIME:g} and {MAX_FRAME_TIME:g} (0.0333333 is 30 fps)")

@@ -847,6 +847,16 @@ def script_to_spec(text: str, name: str = "script") -> ParsedScript:
     first, _ = _parse_all(sentences, [])
     everyone = list(dict.fromkeys(n for c in first for n in c.subjects + c.objects + c.addressees + c.source))
     clauses, problems = _parse_all(sentences, everyone)
+    # one character however a sentence capitalises it ('TOM' for emphasis): its first spelling
+    # that is not all capitals, else its first
+    forms: dict[str, list[str]] = {}
+    for c in clauses:
+        for n in c.subjects + c.objects + c.addressees + c.source:
+            forms.setdefault(n.lower(), []).append(n)
+    spelling = {k: next((f for f in v if not (len(f) > 1 and f.isupper())), v[0]) for k, v in forms.items()}
+    for c in clauses:
+        for names in (c.subjects, c.objects, c.addressees, c.source):
+            names[:] = [spelling[n.lower()] for n in names]
     mentioned: dict[str, int] = {}
     for c in clauses:
         for n in c.subjects + c.objects + c.addressees + c.source:
