@@ -151,3 +151,19 @@ def test_prune_spares_another_process_write_in_progress(tmp_path):
     cache.prune(tmp_path, "thing", key)
     assert fresh.exists() and not old.exists()
 
+
+
+@pytest.mark.parametrize("squatter", ["file", "link loop"])
+def test_a_file_or_link_where_an_entry_goes_is_replaced(tmp_path, squatter):
+    import os
+
+    key = cache.digest("inputs", 2)
+    d = cache.entry_dir(tmp_path, "thing", key)
+    if squatter == "file":
+        d.write_text("not an entry")
+    else:
+        os.symlink(d, d)  # points at itself
+    with pytest.raises((cache.CacheError, FileNotFoundError)):  # not trusted, or as if absent: rebuilt
+        cache.load(tmp_path, "thing", key, 1)
+    cache.save(tmp_path, "thing", key, 1, ARRAYS, META)  # the next build writes its entry
+    assert cache.load(tmp_path, "thing", key, 1)[1] == META

@@ -184,3 +184,16 @@ def test_earlier_top_folders_are_cleared_unless_they_hold_other_files(tmp_path):
 def test_weights_that_cannot_mean_what_they_say_are_refused(weights, says, tmp_path, capsys):
     assert _exit_code(["rank", str(tmp_path), "--weights", weights]) == 2
     assert says in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args", [["db", "info", "--cache", ""], ["db", "info", "--data", ""],
+                                  ["generate", GREETING, "--out", ""], ["main", "--out", ""], ["rank", ""]])
+def test_empty_paths_are_refused_not_taken_for_the_defaults(args, capsys):
+    # --cache '' fell back to the project's own cache (and pruned it), --out '' to the current folder
+    assert _exit_code(args) == 2
+    assert "an empty path" in capsys.readouterr().err
+
+
+def test_huge_weights_are_refused(tmp_path, capsys):
+    assert _exit_code(["rank", str(tmp_path), "--weights", "collision=1e300"]) == 2
+    assert "from 0 to 1e+06" in capsys.readouterr().err

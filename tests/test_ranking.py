@@ -201,7 +201,7 @@ def test_weights_parse():
     assert w.collision == 1.5 and w.diversity == 0.0 and w.spatial_energy == 2.0
     with pytest.raises(ValueError, match="NAME=NUMBER"):
         PlausibilityWeights.parse("colission=1")
-    with pytest.raises(ValueError, match=">= 0"):
+    with pytest.raises(ValueError, match="from 0 to"):
         PlausibilityWeights(collision=-1.0)
 
 

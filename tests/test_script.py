@@ -212,6 +212,8 @@ def test_two_person_verbs_are_split_into_pairs():
         ("kick", ("John",), ("Tom",), {"body_part": "stomach", "strength": "high"})]
     assert events("Mike punches Tom and John. Tom and John fall.") == [("punch", ("Mike",), ("Tom",), {"strength": "high"}),
                                                               ("punch", ("Mike",), ("John",), {"strength": "high"})]
+    assert events("Mike punches Tom and Ann. Ann falls.") == [("punch", ("Mike",), ("Tom",), {}),
+                                                             ("punch", ("Mike",), ("Ann",), {"strength": "high"})]
     assert events("Mike punches.") == [("punch", ("Mike",), (), {})]  # a punch in the air
     parsed = script_to_spec("Mike bows. Mike punches Tom and John. Tom waves.")
     assert parsed.event_sentences == (1, 2, 2, 3)

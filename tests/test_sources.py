@@ -212,7 +212,10 @@ def test_no_data_folder_is_a_clear_error(tmp_path):
 @pytest.mark.parametrize("licence, commercial", [
     ("CC BY-NC 4.0", False), ("Attribution-NonCommercial 4.0 International", False),
     ("noncommercial research only", False), ("CC BY-NC-SA 4.0", False), ("non-commercial", False),
+    ("not for commercial use", False), ("commercial use prohibited", False), ("research only", False),
+    ("for research purposes only", False), ("no commercial use", False),
     ("CC BY 4.0", True), ("BSD-3-clause", True), ("free for all uses, no restrictions", True),
+    ("CMU: free for research and commercial use; do not resell raw data", True),
 ])
 def test_non_commercial_licences_are_recognised_however_spelled(licence, commercial):
     from choreo.sources import _license
@@ -220,17 +223,33 @@ def test_non_commercial_licences_are_recognised_however_spelled(licence, commerc
     assert _license("cmu_mb", {"license": licence}) == (licence, commercial)
 
 
-def test_a_file_whose_frame_time_makes_it_last_hours_is_refused_before_loading(tmp_path, files):
+def test_a_file_whose_frame_time_makes_it_last_hours_is_refused_before_loading(tmp_path, files, monkeypatch):
     # a 'Frame Time: 5000' would be resampled to ~20 million frames (16 GB): refused, named
+    from choreo import sources
+
     src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
     text = src.path.read_text()
     slow = tmp_path / "slow.bvh"
     slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
                                  "Frame Time: 5000"))
     f = describe(slow, tmp_path)
-    assert "slow.bvh" in f.error and "Frame Time" in f.error and "h of capture" in f.error
+    assert "slow.bvh" in f.error and "Frame Time" in f.error and "no capture rate" in f.error
     with pytest.raises(SourceError, match="Frame Time"):
         load_source(f)
+    monkeypatch.setattr(sources, "MAX_SOURCE_SECONDS", 1.0)  # a real rate, but longer than the limit
+    f = describe(src.path, DATA)
+    assert "h of capture in one file" in f.error
+
+
+def test_a_frame_rate_no_capture_has_is_refused(tmp_path, files):
+    # 'Frame Time: 70' on a 137-row take: under the 3 h cap, but 288k frames at 30 fps (2.2 GB)
+    src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
+    text = src.path.read_text()
+    slow = tmp_path / "slow.bvh"
+    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
+                                 "Frame Time: 70"))
+    f = describe(slow, tmp_path)
+    assert f.error and "no capture rate" in f.error and "Frame Time" in f.error
 
 
 def test_links_out_of_the_data_folder_are_listed_not_fatal(tmp_path, files):
@@ -238,9 +257,17 @@ def test_links_out_of_the_data_folder_are_listed_not_fatal(tmp_path, files):
     (tmp_path / "data").mkdir()
     shutil.copy(src.path, tmp_path / "data" / "own.bvh")
     os.symlink(src.path, tmp_path / "data" / "linked.bvh")
+    os.symlink(tmp_path / "data" / "own.bvh", tmp_path / "data" / "again.bvh")  # inside: the same take
+    (tmp_path / "data" / "sub").mkdir()
+    os.symlink(tmp_path / "data" / "sub", tmp_path / "data" / "loop")  # a linked folder
+    shutil.copy(src.path, tmp_path / "data" / "sub" / "deep.bvh")
+    os.symlink(tmp_path / "gone.bvh", tmp_path / "data" / "dangling.bvh")
     found = {f.rel_path: f for f in discover(tmp_path / "data")}
-    assert found["own.bvh"].error is None
+    assert found["own.bvh"].error is None and found["sub/deep.bvh"].error is None
     assert "outside the data folder" in found["linked.bvh"].error
+    assert "loaded already" in found["again.bvh"].error
+    assert all("loaded already" in f.error for r, f in found.items() if r.startswith("loop/"))
+    assert "not a file" in found["dangling.bvh"].error
 
 
 @pytest.mark.parametrize("manifest, says", [

@@ -485,3 +485,12 @@ def test_phrase_role_and_filters():
     assert not clip_matches(e, "responsive", {"body_part": "stomach", "strength": "low"})
     assert not clip_matches(e, "active", {"style": "normal"})
     assert clip_matches(Event("y", "bow", ("A",)), "single", {"style": "sad"})
+
+
+@pytest.mark.parametrize("text", [
+    "characters: " + "[" * 1000 + "]" * 1000 + "\nevents: []\n",
+    "characters: [A]\nevents:\n" + "".join("  " * i + "- a:\n" for i in range(1, 300)),
+])
+def test_absurdly_nested_yaml_is_a_problem_not_a_crash(text):
+    scene, problems = check(text)
+    assert scene is None and problems

@@ -105,7 +105,9 @@ def save(cache_dir: Path, kind: str, key: str, version: int, arrays: Mapping[str
         }
         record["meta_sha256"] = _meta_sha256(record["meta"])
         (tmp / "meta.json").write_text(json.dumps(record, sort_keys=True), encoding="utf-8")
-        if final.exists():
+        if final.is_symlink() or (final.exists() and not final.is_dir()):
+            final.unlink()  # a file or a link where the entry goes: never a valid entry
+        elif final.exists():
             shutil.rmtree(final, ignore_errors=True)
         try:
             os.replace(tmp, final)

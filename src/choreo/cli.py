@@ -94,9 +94,10 @@ def _load_db(args: argparse.Namespace, rebuild: bool = False):
         for e in db.errors[:10]:
             _err.print(f"[yellow]not loaded[/yellow]: {escape(e['file'])}: {escape(e['reason'])}", soft_wrap=True,
                        highlight=False)
-        found = len({e["file"] for e in db.errors if e["file"] != "annotations"})
+        found = sum(1 for f in data.rglob("*") if f.suffix.lower() == ".bvh")
+        why = " (above" + (", or left out by --no-noncommercial)" if args.no_noncommercial else ")")
         raise SystemExit(_fail(f"no motion could be loaded from {data}: " + (
-            f"none of its {found} BVH file(s) could be used (above)" if found else "it holds no .bvh files")))
+            f"none of its {found} .bvh file(s) could be used{why}" if found else "it holds no .bvh files")))
     if "cache_problem" in report:
         _err.print(f"[yellow]cache not used[/yellow]: {escape(report['cache_problem'])} -- rebuilt it", soft_wrap=True)
     return db, report
@@ -121,6 +122,10 @@ def _preprocess(args: argparse.Namespace, db, rebuild: bool = False):
             _err.print(f"[yellow]{name} cache not used[/yellow]: {escape(r['cache_problem'])} -- rebuilt it",
                        soft_wrap=True)
     return pre
+
+
+def _plural(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _fail(msg: str) -> int:
@@ -365,8 +370,8 @@ def _spec_check(args: argparse.Namespace) -> int:
         _print_problems(str(args.file), problems)
         return 1
     n_edges = sum(max(len(c) - 1, 0) for c in scene.chains.values())
-    _out.print(f"{escape(str(args.file))}: ok -- {len(scene.characters)} characters, {len(scene.events)} events, "
-               f"{n_edges} edges", highlight=False)
+    _out.print(f"{escape(str(args.file))}: ok -- {_plural(len(scene.characters), 'character')}, "
+               f"{_plural(len(scene.events), 'event')}, {_plural(n_edges, 'edge')}", highlight=False)
     if args.show:
         print(scene_to_yaml(scene), end="")
     return 0
@@ -495,7 +500,8 @@ def _load_generated(args: argparse.Namespace, directory: Path):
         raise SystemExit(_fail(f"cannot read the candidates in {directory}: {e}"))
     if result.database_key != db.key:
         raise SystemExit(_fail(f"the candidates in {directory} were made with database {result.database_key}, "
-                               f"the current one is {db.key}: generate them again"))
+                               f"the current one is {db.key}: pass the --data and --no-noncommercial they were "
+                               "made with, or generate them again"))
     pre = _preprocess(args, db)
     return db, pre, result
 
@@ -581,15 +587,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     bvh = sub.add_parser("bvh", help="inspect BVH files").add_subparsers(dest="bvh_command", required=True)
     info = bvh.add_parser("info", help="joints, frames, fps and duration of a BVH file")
-    info.add_argument("file", type=Path)
+    info.add_argument("file", type=lambda t: Path(_path_arg(t)))
     info.add_argument("--json", action="store_true", help="print JSON")
     info.add_argument("--lenient", action="store_true",
                       help="accept a 'Frames:' count that disagrees with the data rows (reads every row)")
     info.set_defaults(func=_bvh_info)
 
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--data", help="motion-capture folder (default: $CHOREO_DATA or ../shared/mocap beside the checkout)")
-    common.add_argument("--cache", help="cache folder (default: $CHOREO_CACHE or .cache/ in the checkout)")
+    common.add_argument("--data", type=_path_arg, help="motion-capture folder (default: $CHOREO_DATA or ../shared/mocap beside the checkout)")
+    common.add_argument("--cache", type=_path_arg, help="cache folder (default: $CHOREO_CACHE or .cache/ in the checkout)")
     common.add_argument("--no-noncommercial", action="store_true",
                         help="leave out non-commercial data (Bandai Namco, CC BY-NC 4.0)")
     db = sub.add_parser("db", help="build and inspect the motion database").add_subparsers(dest="db_command", required=True)
@@ -609,21 +615,21 @@ def build_parser() -> argparse.ArgumentParser:
     c = spec.add_parser("check", parents=[common],
                         help="validate a scene spec (.yaml) or a plain-text script against the database; "
                              "every problem with its path; exit 1 if any")
-    c.add_argument("file", type=Path)
+    c.add_argument("file", type=lambda t: Path(_path_arg(t)))
     c.add_argument("--show", action="store_true", help="print the checked scene as YAML")
     c.set_defaults(func=_spec_check)
     sh = spec.add_parser("show", parents=[common],
                          help="parse a plain-text script and print the YAML spec it produced (then its problems)")
-    sh.add_argument("file", type=Path)
+    sh.add_argument("file", type=lambda t: Path(_path_arg(t)))
     sh.set_defaults(func=_spec_show)
 
     g = sub.add_parser("generate", parents=[common],
                        help="generate candidate scenes for a scene spec (.yaml) or plain-text script")
-    g.add_argument("spec", type=Path)
+    g.add_argument("spec", type=lambda t: Path(_path_arg(t)))
     g.add_argument("-n", type=_int_in(1, 1_000_000, " candidates"), default=1000,
                    help="number of candidates (default 1000)")
     g.add_argument("--seed", type=_int_in(0), default=0, help="random seed (same inputs and seed, same output)")
-    g.add_argument("--out", type=Path, required=True, help="output folder")
+    g.add_argument("--out", type=lambda t: Path(_path_arg(t)), required=True, help="output folder")
     g.add_argument("--samples", type=_int_in(1, 10_000_000, " samples per cycle"), default=None,
                    help="samples per cycle (default 10,000, paper §4)")
     g.add_argument("--workers", type=int, default=_default_workers(),
@@ -631,7 +637,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_generate)
 
     r = sub.add_parser("rank", parents=[common], help="rank generated candidates (quality, PageRank, DivRank)")
-    r.add_argument("dir", type=Path, help="a folder written by 'choreo generate'")
+    r.add_argument("dir", type=lambda t: Path(_path_arg(t)), help="a folder written by 'choreo generate'")
     r.add_argument("--method", choices=("divrank", "pagerank", "quality"), default="divrank")
     r.add_argument("--top", type=_int_in(1, what=" scenes"), default=10, help="scenes to list (default 10)")
     r.add_argument("--weights", help="plausibility weights, e.g. collision=5,diversity=0 (paper defaults otherwise)")
@@ -639,14 +645,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_rank)
 
     x = sub.add_parser("export", parents=[common], help="export one generated scene")
-    x.add_argument("dir", type=Path, help="a folder written by 'choreo generate'")
+    x.add_argument("dir", type=lambda t: Path(_path_arg(t)), help="a folder written by 'choreo generate'")
     x.add_argument("--scene", type=_int_in(0), required=True, help="candidate index")
     x.add_argument("--format", choices=("bvh", "glb", "gif", "mp4", "png"), required=True)
-    x.add_argument("--out", type=Path, default=None, help="output folder or file (default DIR/export)")
+    x.add_argument("--out", type=lambda t: Path(_path_arg(t)), default=None,
+                   help="output folder or file (default DIR/export)")
     x.set_defaults(func=_export)
 
     m = sub.add_parser("main", parents=[common], help="the main job: build the database and write results to --out")
-    m.add_argument("--out", default="out", help="output folder (default: out/)")
+    m.add_argument("--out", type=_path_arg, default="out", help="output folder (default: out/)")
     m.add_argument("-n", type=_int_in(1, 1_000_000, " candidates"), default=1000,
                    help="candidates to generate (default 1000)")
     m.add_argument("--seed", type=_int_in(0), default=0, help="random seed (default 0)")
@@ -654,6 +661,14 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--workers", type=int, default=_default_workers(), help="processes for generation (default: CPU count)")
     m.set_defaults(func=_main_job)
     return p
+
+
+def _path_arg(text: str) -> str:
+    """An argparse type: a path that is not empty (``--cache ''`` fell back to the project's own
+    cache and pruned it; ``--out ''`` wrote into the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a folder or file name")
+    return text
 
 
 def _int_in(lo: int, hi: int | None = None, what: str = ""):

@@ -339,6 +339,10 @@ def candidates_from_generate(out_dir: str | os.PathLike, paths, db=None, w_angle
 # --------------------------------------------------------------------------- configuration
 
 
+#: Largest plausibility weight: P stays a finite, drawable number (1e300 overflowed the figure).
+MAX_WEIGHT = 1e6
+
+
 @dataclass(frozen=True)
 class PlausibilityWeights:
     """Weights of the plausibility cost P (module docstring); all defaults are the paper's §5."""
@@ -358,8 +362,8 @@ class PlausibilityWeights:
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"PlausibilityWeights.{f.name} must be a finite number >= 0, got {v!r}")
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 <= v <= MAX_WEIGHT:
+                raise ValueError(f"PlausibilityWeights.{f.name} must be a number from 0 to {MAX_WEIGHT:g}, got {v!r}")
 
     def vector(self) -> np.ndarray:
         """``(8,)`` the weights in :meth:`names` order."""

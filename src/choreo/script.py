@@ -266,6 +266,7 @@ class _Clause:
     addressees: list[str] = field(default_factory=list)
     phrases: dict[str, str] = field(default_factory=dict)
     source: list[str] = field(default_factory=list)   # 'from X' of a catch
+    knocked: list[str] = field(default_factory=list)  # objects a later 'X falls' knocks down (not all)
 
     @property
     def participants(self) -> list[str]:
@@ -877,6 +878,8 @@ def script_to_spec(text: str, name: str = "script") -> ParsedScript:
             if obj:
                 d["objects"] = obj
             phrases = dict(c.phrases)
+            if obj and obj[0] in c.knocked:
+                phrases["strength"] = "high"
             if phrases.get("strength") == "high" and any(o == obj for _, o in groups[g + 1:]):
                 del phrases["strength"]  # a knock-down is the last blow its character takes
             if phrases:
@@ -905,9 +908,15 @@ def _attach(c: _Clause, previous: _Clause | None) -> None:
         if previous.phrases.get("strength", "high") != "high":
             raise _NotUnderstood(f"the attack in {before} is {previous.phrases['strength']!r}; only a 'high' hit "
                                  "knocks someone down")
-        if len(who) != len(previous.objects):
-            raise _NotUnderstood(f"only {_and(who)} of {_and(previous.objects)} would fall, but strength is one "
-                                 "phrase for the whole attack; split the attack")
+        if len(who) != len(previous.objects):  # split into one event per pair: only those blows knock down
+            if previous.phrases.get("strength") == "high":
+                raise _NotUnderstood(f"the attack in {before} is 'high' on all of {_and(previous.objects)}, so all "
+                                     "of them fall")
+            if {k: v for k, v in c.phrases.items() if k != "strength"}:
+                raise _NotUnderstood(f"only {_and(who)} of {_and(previous.objects)} fall: give the fall no "
+                                     "phrases, or write the blows as sentences of their own")
+            previous.knocked = list(dict.fromkeys(previous.knocked + list(who)))
+            return
         for key, value in {**c.phrases, "strength": c.phrases.get("strength", "high")}.items():
             if key == "strength" and value != "high":
                 raise _NotUnderstood(f"a fall is a 'high' hit reaction, not {value!r}")

@@ -90,6 +90,9 @@ _CMU_DEFAULT_FPS = 120.0
 #: Longest capture one file may hold (s): resampled to 30 fps, a file claiming more (a wrong
 #: 'Frame Time') would take gigabytes of memory.
 MAX_SOURCE_SECONDS = 3 * 3600.0
+#: Slowest frame rate a file may have (frames a second): resampling a few rows at 'Frame Time:
+#: 70' to 30 fps made hundreds of thousands of frames out of nothing.
+MIN_SOURCE_FPS = 5.0
 
 
 class SourceError(ValueError):
@@ -324,12 +327,20 @@ def _lead_in_frames(bvh: BVH, kind: str, fps: float, mpu: float) -> int:
     return min(n, bvh.n_frames - 1)
 
 
+#: Wordings of a licence that rules out commercial use (on the text upper-cased, words split
+#: by single spaces): 'CC BY-NC 4.0', 'Attribution-NonCommercial', 'not for commercial use',
+#: 'commercial use prohibited', 'research only' ...
+_NON_COMMERCIAL = re.compile(
+    r"\bNC\b|\bBY NC\b|\bNON ?COMMERCIAL|\bNOT (?:FOR |TO BE USED FOR )?(?:ANY )?COMMERCIAL|\bNO COMMERCIAL"
+    r"|COMMERCIAL (?:USE |PURPOSES )?(?:IS |ARE )?(?:PROHIBITED|FORBIDDEN|NOT (?:ALLOWED|PERMITTED))"
+    r"|\b(?:RESEARCH|ACADEMIC|EDUCATIONAL|PERSONAL|NON PROFIT)(?: USE| PURPOSES)? ONLY\b"
+    r"|\bONLY FOR (?:RESEARCH|ACADEMIC|EDUCATIONAL|PERSONAL)")
+
+
 def _non_commercial(licence: str) -> bool:
-    """Whether a licence text restricts use to non-commercial purposes, however it is spelled:
-    'CC BY-NC 4.0', 'Attribution-NonCommercial 4.0 International', 'non-commercial only', 'NC'."""
-    words = re.findall(r"[A-Z]+", licence.upper())
-    letters = "".join(words)
-    return "NC" in words or "NONCOMMERCIAL" in letters or "BYNC" in letters
+    """Whether a licence text restricts use to non-commercial purposes, however it is spelled
+    (:data:`_NON_COMMERCIAL`)."""
+    return bool(_NON_COMMERCIAL.search(" ".join(re.findall(r"[A-Z0-9]+", licence.upper()))))
 
 
 def _license(kind: str, row: dict | None) -> tuple[str, bool]:
@@ -380,6 +391,11 @@ def describe(path: Path, data_dir: Path, manifest: dict[str, dict[str, str]] | N
                 partner, performer = pairs[trial]
             if not base["description"]:
                 base["description"] = _cmu_index(index, index.stat().st_mtime)[0].get(trial, "")
+    if fps < MIN_SOURCE_FPS:
+        return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
+            f"{path}: {fps:g} frames a second ({fps_from}: 'Frame Time' {bvh.frame_time:g} s) is no capture "
+            f"rate (24-240 frames a second; at least {MIN_SOURCE_FPS:g} here): its Frame Time is wrong; fix it "
+            "or leave the file out"), **base)
     if bvh.n_frames / fps > MAX_SOURCE_SECONDS:
         return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
             f"{path}: {bvh.n_frames} frames at {fps:g} frames a second ({fps_from}) last "
@@ -408,16 +424,24 @@ def discover(data_dir: Path) -> list[SourceFile]:
     if not data_dir.is_dir():
         raise SourceError(f"{data_dir}: no such data folder; pass --data or set CHOREO_DATA")
     manifest = _read_manifest(data_dir)
-    paths = sorted((p for p in data_dir.rglob("*") if p.suffix.lower() == ".bvh" and p.is_file()),
+    paths = sorted((p for p in data_dir.rglob("*") if p.suffix.lower() == ".bvh" and (p.is_file() or p.is_symlink())),
                    key=lambda p: p.relative_to(data_dir).as_posix())
+    real = {p.resolve() for p in paths if p.resolve() == p.absolute()}  # reached without a link
     files = []
     for p in paths:
-        if not p.resolve().is_relative_to(data_dir):  # a link to a file outside the data folder
-            rel = p.relative_to(data_dir).as_posix()
+        rel = p.relative_to(data_dir).as_posix()
+        target = p.resolve()
+        why = None
+        if p.is_symlink() and not target.is_file():
+            why = f"a link to {target}, which is not a file"
+        elif not target.is_relative_to(data_dir):
+            why = f"a link to {target}, outside the data folder {data_dir}: copy the file into the folder instead"
+        elif target != p.absolute() and target in real:  # a linked file, or one in a linked folder
+            why = f"a link to {target.relative_to(data_dir).as_posix()}, which is loaded already"
+        if why:
             files.append(SourceFile(rel_path=rel, path=p, in_manifest=rel in manifest, kind="unknown",
                                     license=_license("unknown", manifest.get(rel))[0], commercial_ok=False,
-                                    error=f"{p}: a link to {p.resolve()}, outside the data folder {data_dir}: "
-                                          "copy the file into the folder instead"))
+                                    error=f"{p}: {why}"))
             continue
         files.append(describe(p, data_dir, manifest))
     present = {(f.kind, f.trial) for f in files if f.trial and not f.error}

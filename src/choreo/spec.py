@@ -601,14 +601,19 @@ def check_spec(source: Any, vocabulary: Vocabulary | Mapping[str, Mapping[str, i
     if problems:
         return None, problems
     lines: dict[tuple, int] = {}
-    if isinstance(raw, str):
-        if len(raw.encode("utf-8", "replace")) > MAX_TEXT_BYTES:
-            return None, [Problem("", f"the spec is larger than {MAX_TEXT_BYTES // 1_000_000} MB; that is not a scene spec")]
-        raw, lines, problems = _parse_yaml(raw)
-        if problems:
-            return None, problems
-    report = _Report(lines)
-    scene = _check(raw, default_name, vocab, report)
+    try:
+        if isinstance(raw, str):
+            if len(raw.encode("utf-8", "replace")) > MAX_TEXT_BYTES:
+                return None, [Problem("", f"the spec is larger than {MAX_TEXT_BYTES // 1_000_000} MB; that is not a "
+                                          "scene spec")]
+            raw, lines, problems = _parse_yaml(raw)
+            if problems:
+                return None, problems
+        report = _Report(lines)
+        scene = _check(raw, default_name, vocab, report)
+    except RecursionError:  # hundreds of nested lists or mappings: the parser and checks recurse
+        return None, [Problem("", "the spec is nested far too deeply (hundreds of levels); a scene spec is a "
+                                  "mapping of lists of events, a few levels deep")]
     problems = report.problems()
     return (None, problems) if problems else (scene, [])
 
@@ -630,7 +635,9 @@ def _check(raw: Any, default_name: str, vocab: Vocabulary, report: _Report) -> S
         if k not in _TOP_KEYS:
             report.add((k,), f"unknown field {k!r}{_suggest(str(k), _TOP_KEYS)} (fields: {', '.join(_TOP_KEYS)})")
     if "version" in raw and (raw["version"] != FORMAT_VERSION or isinstance(raw["version"], bool)):
-        report.add(("version",), f"unknown format version {raw['version']!r}; the only version is {FORMAT_VERSION}")
+        v = raw["version"]
+        hint = f" (it is text; write the number {FORMAT_VERSION})" if str(v).strip() == str(FORMAT_VERSION) else ""
+        report.add(("version",), f"unknown format version {_show(v)}{hint}; the only version is {FORMAT_VERSION}")
     name = default_name
     for key in ("name", "description"):
         if key in raw:
