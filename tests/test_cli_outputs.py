@@ -69,7 +69,9 @@ def test_export_paths_that_cannot_be_written(folder, tmp_path, capsys):
              ("glb", afile / "x.glb", "is a file, not a folder"),
              ("glb", tmp_path / "dir.glb", "is a folder"),
              ("glb", tmp_path / "b.bvh", "a .bvh path for a GLB export"),
-             ("png", tmp_path / "c.gif", "a .gif path for a PNG export")]
+             ("png", tmp_path / "c.gif", "a .gif path for a PNG export"),
+             ("glb", tmp_path / "d.gltf", "a .gltf path for a GLB export"),
+             ("png", tmp_path / "e.jpg", "a .jpg path for a PNG export")]
     for fmt, out, says in cases:
         assert _exit_code(["export", str(folder), "--scene", "0", "--format", fmt, "--out", str(out)]) == 2, out
         assert says in capsys.readouterr().err, out

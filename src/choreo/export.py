@@ -110,6 +110,9 @@ BVH_ROTATION_ORDER = "XZY"
 
 #: Formats :func:`export_scene` writes, with their file suffix.
 FORMATS = {"bvh": ".bvh", "glb": ".glb", "gif": ".gif", "mp4": ".mp4", "png": ".png"}
+#: Suffixes of files choreo does not write, refused as export paths rather than made into folders.
+_OTHER_FILE_SUFFIXES = (".gltf", ".fbx", ".obj", ".usd", ".usdz", ".dae", ".jpg", ".jpeg", ".webp", ".svg",
+                        ".pdf", ".webm", ".mov", ".avi", ".mkv", ".json", ".txt")
 
 #: One colour per character, in order (then repeated): distinct, readable on white.
 CHARACTER_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
@@ -608,7 +611,7 @@ def export_scene(scene: SceneMotion, fmt: str, out: str | os.PathLike) -> list[P
     suffix = out.suffix.lower()
     if fmt == "bvh" and suffix == ".bvh":
         raise ValueError(f"{out}: BVH export writes one file per character; give a folder, not a .bvh path")
-    if suffix in FORMATS.values() and suffix != FORMATS[fmt] and not out.is_dir():
+    if suffix in (*FORMATS.values(), *_OTHER_FILE_SUFFIXES) and suffix != FORMATS[fmt] and not out.is_dir():
         raise ValueError(f"{out}: a {suffix} path for a {fmt.upper()} export; give a {FORMATS[fmt]} path or a folder")
     folder = out.parent if fmt != "bvh" and suffix == FORMATS[fmt] else out
     for d in (folder, *folder.parents):  # checked before the (slow) rendering

@@ -292,7 +292,8 @@ def _bone_directions(points: np.ndarray) -> np.ndarray:
     """Unit directions ``(F, B, 3)`` of the canonical primary bones from canonical-order points."""
     ix = CANONICAL.index
     d = np.stack([points[:, ix(c)] - points[:, ix(j)] for j, c in PRIMARY_BONES], axis=1)
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a bone of length 0 has no direction: NaN
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def _bone_turn_deg(points: np.ndarray) -> np.ndarray:
