@@ -199,3 +199,13 @@ def test_empty_paths_are_refused_not_taken_for_the_defaults(args, capsys):
 def test_huge_weights_are_refused(tmp_path, capsys):
     assert _exit_code(["rank", str(tmp_path), "--weights", "collision=1e300"]) == 2
     assert "from 0 to 1e+06" in capsys.readouterr().err
+
+
+def test_a_metric_that_cannot_be_ranked_names_the_summary(folder, tmp_path, capsys):
+    def nan(d):
+        rec = json.loads((d / "summary.json").read_text())
+        rec["metrics"][1]["spatial_energy"] = float("nan")
+        (d / "summary.json").write_text(json.dumps(rec))
+    d = _damaged(folder, tmp_path, "copy", nan)
+    assert _exit_code(["rank", str(d)]) == 2
+    assert "summary.json: its metrics cannot be ranked" in " ".join(capsys.readouterr().err.split())

@@ -333,7 +333,10 @@ def candidates_from_generate(out_dir: str | os.PathLike, paths, db=None, w_angle
             raise ValueError(f"{d}: made with database {result.database_key!r}, this one is {db.key!r}")
         verbs = [c["verb"] for c in db.clips]
         names_ = [c["id"] for c in db.clips]
-    return CandidateSet(node_clips, edge_paths, cols, clip_verbs=verbs, ids=np.arange(n), clip_names=names_)
+    try:
+        return CandidateSet(node_clips, edge_paths, cols, clip_verbs=verbs, ids=np.arange(n), clip_names=names_)
+    except ValueError as e:  # a metric NaN, negative ... in the file
+        raise ValueError(f"{d}/summary.json: its metrics cannot be ranked ({e}); generate the candidates again") from e
 
 
 # --------------------------------------------------------------------------- configuration
