@@ -250,6 +250,9 @@ def test_a_frame_rate_no_capture_has_is_refused(tmp_path, files):
                                  "Frame Time: 70"))
     f = describe(slow, tmp_path)
     assert f.error and "no capture rate" in f.error and "Frame Time" in f.error
+    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
+                                 "Frame Time: 0.00001"))  # 100,000 frames a second
+    assert "no capture rate" in describe(slow, tmp_path).error
 
 
 def test_links_out_of_the_data_folder_are_listed_not_fatal(tmp_path, files):

@@ -93,6 +93,8 @@ MAX_SOURCE_SECONDS = 3 * 3600.0
 #: Slowest frame rate a file may have (frames a second): resampling a few rows at 'Frame Time:
 #: 70' to 30 fps made hundreds of thousands of frames out of nothing.
 MIN_SOURCE_FPS = 5.0
+#: Fastest (frames a second): optical capture tops out near 1000; more is a wrong Frame Time.
+MAX_SOURCE_FPS = 2000.0
 
 
 class SourceError(ValueError):
@@ -392,11 +394,11 @@ def describe(path: Path, data_dir: Path, manifest: dict[str, dict[str, str]] | N
                 partner, performer = pairs[trial]
             if not base["description"]:
                 base["description"] = _cmu_index(index, index.stat().st_mtime)[0].get(trial, "")
-    if fps < MIN_SOURCE_FPS:
+    if not MIN_SOURCE_FPS <= fps <= MAX_SOURCE_FPS:
         return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
             f"{path}: {fps:g} frames a second ({fps_from}: 'Frame Time' {bvh.frame_time:g} s) is no capture "
-            f"rate (24-240 frames a second; at least {MIN_SOURCE_FPS:g} here): its Frame Time is wrong; fix it "
-            "or leave the file out"), **base)
+            f"rate (24-240 frames a second; {MIN_SOURCE_FPS:g} to {MAX_SOURCE_FPS:g} here): its Frame Time is "
+            "wrong; fix it or leave the file out"), **base)
     if bvh.n_frames / fps > MAX_SOURCE_SECONDS:
         return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
             f"{path}: {bvh.n_frames} frames at {fps:g} frames a second ({fps_from}) last "
@@ -513,7 +515,8 @@ def _check_plausible(m: Motion, sf: SourceFile) -> None:
     if turn > _MAX_TURN_P99:
         raise SourceError(
             f"{sf.path}: implausible motion: on 1 % of the frames a bone turns faster than {turn:.0f} deg/s "
-            f"(limit {_MAX_TURN_P99:.0f}); the file's rotation channels look scrambled -- leave it out"
+            f"(limit {_MAX_TURN_P99:.0f}); the file's rotation channels look scrambled, or its Frame Time is too "
+            f"short ({m.fps:g} frames a second, from the {sf.fps_from}) -- fix it or leave the file out"
         )
     speed = np.linalg.norm(np.diff(pts[:, 0], axis=0), axis=-1) * sf.metres_per_unit * m.fps
     if speed.max() > _TELEPORT_MPS:
