@@ -131,33 +131,8 @@ def test_names_and_messages_that_look_like_markup_are_printed_as_text(tmp_path, 
     assert "[/x]" in capsys.readouterr().out
 
 
-def test_a_joint_without_channels_is_listed_but_end_sites_are_not(tmp_path, capsys):
-    text = """HIERARCHY
-ROOT Root
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Mid
-  {
-    OFFSET 1 0 0
-    CHANNELS 0
-    JOINT Arm
-    {
-      OFFSET 1 0 0
-      CHANNELS 3 Zrotation Xrotation Yrotation
-      End Site
-      {
-        OFFSET 1 0 0
-      }
-    }
-  }
-}
-MOTION
-Frames: 1
-Frame Time: 0.0333333
-0 0 0 0 0 0 10 0 0
-"""
-    (tmp_path / "ch0.bvh").write_text(text)
-    assert main(["bvh", "info", str(tmp_path / "ch0.bvh"), "--json"]) == 0
+def test_a_joint_without_channels_is_listed_but_end_sites_are_not(capsys):
+    # tests/fixtures/channels0.bvh: Root -> Mid (CHANNELS 0) -> Arm -> End Site
+    assert main(["bvh", "info", str(FIXTURES / "channels0.bvh"), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["joints"] == ["Root", "Mid", "Arm"] and info["end_sites"] == 1

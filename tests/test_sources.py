@@ -223,16 +223,21 @@ def test_non_commercial_licences_are_recognised_however_spelled(licence, commerc
     assert _license("cmu_mb", {"license": licence}) == (licence, commercial)
 
 
+def _with_frame_time(files, folder: Path, frame_time: str) -> Path:
+    """A copy of the real CMU take 18_01 in ``folder`` whose header says ``Frame Time: frame_time``."""
+    text = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh").path.read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("Frame Time"))
+    out = folder / "slow.bvh"
+    out.write_text(text.replace(line, f"Frame Time: {frame_time}"))
+    return out
+
+
 def test_a_file_whose_frame_time_makes_it_last_hours_is_refused_before_loading(tmp_path, files, monkeypatch):
     # a 'Frame Time: 5000' would be resampled to ~20 million frames (16 GB): refused, named
     from choreo import sources
 
     src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
-    text = src.path.read_text()
-    slow = tmp_path / "slow.bvh"
-    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
-                                 "Frame Time: 5000"))
-    f = describe(slow, tmp_path)
+    f = describe(_with_frame_time(files, tmp_path, "5000"), tmp_path)
     assert "slow.bvh" in f.error and "Frame Time" in f.error and "no capture rate" in f.error
     with pytest.raises(SourceError, match="Frame Time"):
         load_source(f)
@@ -243,16 +248,10 @@ def test_a_file_whose_frame_time_makes_it_last_hours_is_refused_before_loading(t
 
 def test_a_frame_rate_no_capture_has_is_refused(tmp_path, files):
     # 'Frame Time: 70' on a 137-row take: under the 3 h cap, but 288k frames at 30 fps (2.2 GB)
-    src = next(f for f in files if f.rel_path == "cmu/mb/018/18_01.bvh")
-    text = src.path.read_text()
-    slow = tmp_path / "slow.bvh"
-    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
-                                 "Frame Time: 70"))
-    f = describe(slow, tmp_path)
+    f = describe(_with_frame_time(files, tmp_path, "70"), tmp_path)
     assert f.error and "no capture rate" in f.error and "Frame Time" in f.error
-    slow.write_text(text.replace(next(ln for ln in text.splitlines() if ln.startswith("Frame Time")),
-                                 "Frame Time: 0.00001"))  # 100,000 frames a second
-    assert "no capture rate" in describe(slow, tmp_path).error
+    fast = _with_frame_time(files, tmp_path, "0.00001")  # 100,000 frames a second
+    assert "no capture rate" in describe(fast, tmp_path).error
 
 
 def test_links_out_of_the_data_folder_are_listed_not_fatal(tmp_path, files):

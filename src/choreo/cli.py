@@ -65,7 +65,6 @@ def _load_db(args: argparse.Namespace, rebuild: bool = False):
 
     from . import config
     from .database import BuildOptions, load_or_build
-
     from .sources import SourceError
 
     data = config.data_path(args.data)
@@ -122,10 +121,6 @@ def _preprocess(args: argparse.Namespace, db, rebuild: bool = False):
             _err.print(f"[yellow]{name} cache not used[/yellow]: {escape(r['cache_problem'])} -- rebuilt it",
                        soft_wrap=True)
     return pre
-
-
-def _plural(n: int, noun: str) -> str:
-    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _fail(msg: str) -> int:
@@ -363,15 +358,15 @@ def _check_file(path: Path, vocab):
 
 
 def _spec_check(args: argparse.Namespace) -> int:
-    from .spec import scene_to_yaml
+    from .spec import _count, scene_to_yaml
 
     scene, problems = _check_file(args.file, _vocabulary(args))
     if problems:
         _print_problems(str(args.file), problems)
         return 1
     n_edges = sum(max(len(c) - 1, 0) for c in scene.chains.values())
-    _out.print(f"{escape(str(args.file))}: ok -- {_plural(len(scene.characters), 'character')}, "
-               f"{_plural(len(scene.events), 'event')}, {_plural(n_edges, 'edge')}", highlight=False)
+    _out.print(f"{escape(str(args.file))}: ok -- {_count(len(scene.characters), 'character')}, "
+               f"{_count(len(scene.events), 'event')}, {_count(n_edges, 'edge')}", highlight=False)
     if args.show:
         print(scene_to_yaml(scene), end="")
     return 0
@@ -554,27 +549,23 @@ def _rank(args: argparse.Namespace) -> int:
     return 0
 
 
-def _spec_text(result) -> str:
-    """The scene of generated candidates as YAML, for export sidecars (with the pseudo idle
-    events generation inserted, marked ``pseudo: true``)."""
-    from .spec import scene_to_yaml
-
-    return scene_to_yaml(result.scene)
-
-
 def _export(args: argparse.Namespace) -> int:
     from .export import export_scene
     from .scenes import scene_motion
+    from .spec import scene_to_yaml
 
     db, pre, result = _load_generated(args, args.dir)
     if not 0 <= args.scene < result.n:
         return _fail(f"--scene {args.scene}: the folder has candidates 0..{result.n - 1}")
-    scene = scene_motion(result, args.scene, db, pre.paths, _spec_text(result))
+    # the sidecar's spec: the scene as YAML, with the pseudo idle events generation inserted
+    scene = scene_motion(result, args.scene, db, pre.paths, scene_to_yaml(result.scene))
     out = args.out if args.out is not None else args.dir / "export"
     try:
         written = export_scene(scene, args.format, out)
-    except (RuntimeError, ValueError, OSError) as e:  # ffmpeg missing for mp4, a file where a folder goes ...
-        return _fail(f"{e}" if not isinstance(e, OSError) else f"cannot write {out}: {e}")
+    except (RuntimeError, ValueError) as e:  # ffmpeg missing for mp4, a file where a folder goes ...
+        return _fail(str(e))
+    except OSError as e:
+        return _fail(f"cannot write {out}: {e}")
     for p in written:
         _out.print(f"wrote {escape(str(p))}", highlight=False)
     return 0
@@ -587,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bvh = sub.add_parser("bvh", help="inspect BVH files").add_subparsers(dest="bvh_command", required=True)
     info = bvh.add_parser("info", help="joints, frames, fps and duration of a BVH file")
-    info.add_argument("file", type=lambda t: Path(_path_arg(t)))
+    info.add_argument("file", type=_path)
     info.add_argument("--json", action="store_true", help="print JSON")
     info.add_argument("--lenient", action="store_true",
                       help="accept a 'Frames:' count that disagrees with the data rows (reads every row)")
@@ -615,21 +606,21 @@ def build_parser() -> argparse.ArgumentParser:
     c = spec.add_parser("check", parents=[common],
                         help="validate a scene spec (.yaml) or a plain-text script against the database; "
                              "every problem with its path; exit 1 if any")
-    c.add_argument("file", type=lambda t: Path(_path_arg(t)))
+    c.add_argument("file", type=_path)
     c.add_argument("--show", action="store_true", help="print the checked scene as YAML")
     c.set_defaults(func=_spec_check)
     sh = spec.add_parser("show", parents=[common],
                          help="parse a plain-text script and print the YAML spec it produced (then its problems)")
-    sh.add_argument("file", type=lambda t: Path(_path_arg(t)))
+    sh.add_argument("file", type=_path)
     sh.set_defaults(func=_spec_show)
 
     g = sub.add_parser("generate", parents=[common],
                        help="generate candidate scenes for a scene spec (.yaml) or plain-text script")
-    g.add_argument("spec", type=lambda t: Path(_path_arg(t)))
+    g.add_argument("spec", type=_path)
     g.add_argument("-n", type=_int_in(1, 1_000_000, " candidates"), default=1000,
                    help="number of candidates (default 1000)")
     g.add_argument("--seed", type=_int_in(0), default=0, help="random seed (same inputs and seed, same output)")
-    g.add_argument("--out", type=lambda t: Path(_path_arg(t)), required=True, help="output folder")
+    g.add_argument("--out", type=_path, required=True, help="output folder")
     g.add_argument("--samples", type=_int_in(1, 10_000_000, " samples per cycle"), default=None,
                    help="samples per cycle (default 10,000, paper §4)")
     g.add_argument("--workers", type=int, default=_default_workers(),
@@ -637,7 +628,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_generate)
 
     r = sub.add_parser("rank", parents=[common], help="rank generated candidates (quality, PageRank, DivRank)")
-    r.add_argument("dir", type=lambda t: Path(_path_arg(t)), help="a folder written by 'choreo generate'")
+    r.add_argument("dir", type=_path, help="a folder written by 'choreo generate'")
     r.add_argument("--method", choices=("divrank", "pagerank", "quality"), default="divrank")
     r.add_argument("--top", type=_int_in(1, what=" scenes"), default=10, help="scenes to list (default 10)")
     r.add_argument("--weights", help="plausibility weights, e.g. collision=5,diversity=0 (paper defaults otherwise)")
@@ -645,10 +636,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_rank)
 
     x = sub.add_parser("export", parents=[common], help="export one generated scene")
-    x.add_argument("dir", type=lambda t: Path(_path_arg(t)), help="a folder written by 'choreo generate'")
+    x.add_argument("dir", type=_path, help="a folder written by 'choreo generate'")
     x.add_argument("--scene", type=_int_in(0), required=True, help="candidate index")
     x.add_argument("--format", choices=("bvh", "glb", "gif", "mp4", "png"), required=True)
-    x.add_argument("--out", type=lambda t: Path(_path_arg(t)), default=None,
+    x.add_argument("--out", type=_path, default=None,
                    help="output folder or file (default DIR/export)")
     x.set_defaults(func=_export)
 
@@ -669,6 +660,11 @@ def _path_arg(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty path; give a folder or file name")
     return text
+
+
+def _path(text: str) -> Path:
+    """An argparse type: :func:`_path_arg` as a ``Path``."""
+    return Path(_path_arg(text))
 
 
 def _int_in(lo: int, hi: int | None = None, what: str = ""):
@@ -702,8 +698,6 @@ def _output_folder(path: Path, what: str = "--out") -> Path:
     return path
 
 
-#: What :func:`_clear_outputs` may delete: the files choreo writes into a results folder.
-_OUTPUT_SUFFIXES = (".bvh", ".glb", ".gif", ".mp4", ".png", ".json")
 
 
 def _clear_outputs(folders) -> list[Path]:
@@ -713,11 +707,14 @@ def _clear_outputs(folders) -> list[Path]:
     warns)."""
     import shutil
 
+    from .export import FORMATS
+
+    ours = (*FORMATS.values(), ".json")  # the exports and their sidecars
     kept = []
     for d in folders:
         if not d.is_dir():
             continue
-        if all(f.is_file() and f.suffix.lower() in _OUTPUT_SUFFIXES for f in d.iterdir()):
+        if all(f.is_file() and f.suffix.lower() in ours for f in d.iterdir()):
             shutil.rmtree(d)
         else:
             kept.append(d)

@@ -276,11 +276,11 @@ def build(files: list[SourceFile], options: BuildOptions = BuildOptions(),
     if absent:  # a data folder with part of the default data: those labels simply have no file here
         warnings.append(f"annotations: {len(absent)} labelled file(s) are not in this data folder, so their labels "
                         f"are not used (e.g. {', '.join(absent[:3])})")
-    problems = check_against_frames(annotations, n_frames)  # (files that failed to load have their own error)
+    # labels of the files loaded (those that failed to load have their own error)
+    here = Annotations({rel: fa for rel, fa in annotations.files.items() if rel in n_frames}, annotations.origin)
+    for p in check_against_frames(here, n_frames):
+        errors.append({"file": "annotations", "reason": p})
     loaded = set(n_frames)
-    for p in problems:
-        if "no such file in the motion data" not in p:
-            errors.append({"file": "annotations", "reason": p})
 
     rotations, roots, takes, starts = [], [], [], []
     cursor = 0

@@ -984,14 +984,11 @@ def assemble(db, frames: np.ndarray, blend_frames: int = 0,
     # pose relative to each frame's own ground frame: hips position and rotations (joint 0 turned)
     hips_local, rot = _local_poses(db, frames)
     if blend_frames > 0 and len(jpos):
-        f, hips_f, rot_f = _blend(db, frames, jpos, take, blend_frames, keep=_positions(keep))
+        kept = None if keep is None else np.unique(np.asarray(keep, np.int64))
+        f, hips_f, rot_f = _blend(db, frames, jpos, take, blend_frames, keep=kept)
         hips_local[f], rot[f] = hips_f, rot_f
     root, rot = _world_pose(hips_local, rot, ground_out)
     return Motion.from_root(db.skeleton, rot, root, db.fps), ground_out
-
-
-def _positions(keep) -> np.ndarray | None:
-    return None if keep is None else np.unique(np.asarray(keep, np.int64))
 
 
 def assemble_ground(db, frames: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:

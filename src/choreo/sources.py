@@ -196,8 +196,9 @@ def _cmu_framerates(path: Path, mtime: float) -> dict[str, float]:
             raise SourceError(
                 f"{path}:{n}: expected integer 'Subject', 'Trial #' and a numeric 'framerate'"
             ) from None
-        if not 1.0 <= r <= 2000.0:  # (NaN fails too)
-            raise SourceError(f"{path}:{n}: framerate {r:g} is not a capture rate (1 to 2000 frames a second)")
+        if not MIN_SOURCE_FPS <= r <= MAX_SOURCE_FPS:  # (NaN fails too)
+            raise SourceError(f"{path}:{n}: framerate {r:g} is not a capture rate ({MIN_SOURCE_FPS:g} to "
+                              f"{MAX_SOURCE_FPS:g} frames a second)")
         out[f"{s:02d}_{t:02d}"] = r
     return out
 
@@ -394,17 +395,17 @@ def describe(path: Path, data_dir: Path, manifest: dict[str, dict[str, str]] | N
                 partner, performer = pairs[trial]
             if not base["description"]:
                 base["description"] = _cmu_index(index, index.stat().st_mtime)[0].get(trial, "")
+    rate = None  # a wrong Frame Time would make far too many (or too few) frames at 30 fps
     if not MIN_SOURCE_FPS <= fps <= MAX_SOURCE_FPS:
+        rate = (f"{fps:g} frames a second ({fps_from}: 'Frame Time' {bvh.frame_time:g} s) is no capture rate "
+                f"({MIN_SOURCE_FPS:g} to {MAX_SOURCE_FPS:g} here)")
+    elif bvh.n_frames / fps > MAX_SOURCE_SECONDS:
+        rate = (f"{bvh.n_frames} frames at {fps:g} frames a second ({fps_from}) last {bvh.n_frames / fps / 3600:.1f} "
+                f"h, more than {MAX_SOURCE_SECONDS / 3600:g} h of capture in one file")
+    if rate:
         return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
-            f"{path}: {fps:g} frames a second ({fps_from}: 'Frame Time' {bvh.frame_time:g} s) is no capture "
-            f"rate (24-240 frames a second; {MIN_SOURCE_FPS:g} to {MAX_SOURCE_FPS:g} here): its Frame Time is "
-            "wrong; fix it or leave the file out"), **base)
-    if bvh.n_frames / fps > MAX_SOURCE_SECONDS:
-        return SourceFile(kind=kind, license=lic, commercial_ok=ok, error=(
-            f"{path}: {bvh.n_frames} frames at {fps:g} frames a second ({fps_from}) last "
-            f"{bvh.n_frames / fps / 3600:.1f} h, more than {MAX_SOURCE_SECONDS / 3600:g} h of capture in one file: "
-            "its 'Frame Time' is wrong (capture runs at 24-240 frames a second); fix it or leave the file out"),
-            **base)
+            f"{path}: {rate}: its Frame Time is wrong (capture runs at 24-240 frames a second); fix it or leave "
+            "the file out"), **base)
     return SourceFile(
         kind=kind, license=lic, commercial_ok=ok, trial=trial, partner_trial=partner, performer=performer,
         fps=float(fps), fps_from=fps_from, header_fps=header_fps, metres_per_unit=METRES_PER_UNIT[kind],

@@ -1304,21 +1304,21 @@ def _apart(cascade: Cascade, node_choice: np.ndarray, roots: Sequence[int], step
         comp[r] = k
     for st in steps:
         comp[st.node_to] = comp[st.node_from]
-    lo = np.full(len(roots), np.inf + 0j)
-    hi = np.full(len(roots), -np.inf + 0j)
-    for n, nd in enumerate(cascade.nodes):
-        k = int(node_choice[n])
-        pts = Wp[n] + Wr[n] * np.concatenate([nd.S.p[k], nd.E.p[k]])
-        c = comp[n]
-        lo[c] = min(lo[c].real, pts.real.min()) + 1j * min(lo[c].imag, pts.imag.min())
-        hi[c] = max(hi[c].real, pts.real.max()) + 1j * max(hi[c].imag, pts.imag.max())
+    pts = [Wp[n] + Wr[n] * np.concatenate([nd.S.p[k], nd.E.p[k]])  # floor points z + i x
+           for n, (nd, k) in enumerate(zip(cascade.nodes, np.asarray(node_choice, int)))]
+    owner = np.concatenate([np.full(len(q), comp[n]) for n, q in enumerate(pts)])
+    pts = np.concatenate(pts)
+    z_lo, x_lo = np.full(len(roots), np.inf), np.full(len(roots), np.inf)
+    z_hi, x_hi = np.full(len(roots), -np.inf), np.full(len(roots), -np.inf)
+    for lo, hi, v in ((z_lo, z_hi, pts.real), (x_lo, x_hi, pts.imag)):
+        np.minimum.at(lo, owner, v)
+        np.maximum.at(hi, owner, v)
     out = Wp.copy()
-    z0 = 0.5 * (lo[0].real + hi[0].real)
-    edge = hi[0].imag
+    z0, edge = 0.5 * (z_lo[0] + z_hi[0]), x_hi[0]
     for c in range(1, len(roots)):
-        shift = (z0 - 0.5 * (lo[c].real + hi[c].real)) + 1j * (edge + gap - lo[c].imag)
+        shift = (z0 - 0.5 * (z_lo[c] + z_hi[c])) + 1j * (edge + gap - x_lo[c])
         out[comp == c] += shift
-        edge = hi[c].imag + shift.imag
+        edge = x_hi[c] + shift.imag
     return out
 
 
