@@ -10,12 +10,32 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from choreo import editing
+from choreo import editing, kernels
 from choreo.editing import CAPSULES, EditConfig, Penetration, find_interpenetrations, resample_warped
 from choreo.retarget import CANONICAL
 
 FPS = 30.0
 REST = CANONICAL.rest_positions() + np.array([0.0, 0.95, 0.0])
+
+
+def segment_distance(p1, q1, p2, q2) -> np.ndarray:
+    """Distances between segments ``p1 q1`` and ``p2 q2`` (broadcast ``(..., 3)``): the clamped
+    solution of the 2 x 2 normal equations for the closest points, a degenerate segment a point."""
+    p1, q1, p2, q2 = (np.moveaxis(np.asarray(v, dtype=float), -1, 0) for v in (p1, q1, p2, q2))
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    a, e, f, c, b = dot(d1, d1), dot(d2, d2), dot(d2, r), dot(d1, r), dot(d1, d2)
+    a_s, e_s = np.maximum(a, 1e-12), np.maximum(e, 1e-12)
+    den = a * e - b * b
+    s = np.where(den > 1e-12 * a_s * e_s, np.clip((b * f - c * e) / np.maximum(den, 1e-300), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_s
+    s = np.where(t < 0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1, np.clip((b - c) / a_s, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    diff = (p1 + d1 * s) - (p2 + d2 * t)
+    return np.sqrt(dot(diff, diff))
 
 
 def reference_interpenetrations(positions, times, config: EditConfig, hold: bool = True) -> list[Penetration]:
@@ -43,7 +63,7 @@ def reference_interpenetrations(positions, times, config: EditConfig, hold: bool
             (fi, pi), (fj, pj) = sampled[i], sampled[j]
             for f in sorted(set(fi.tolist()) & set(fj.tolist())):
                 qi, qj = pi[f - fi[0]], pj[f - fj[0]]
-                dist = editing._segment_distance(qi[a][:, None], qi[b][:, None], qj[a][None], qj[b][None])
+                dist = segment_distance(qi[a][:, None], qi[b][:, None], qj[a][None], qj[b][None])
                 depth = float((rad[:, None] + rad[None, :] - dist).max())
                 if depth > config.penetration_tolerance:
                     out.append(Penetration(float(f / config.fps), i, j, depth))
@@ -111,46 +131,52 @@ def test_held_first_and_last_poses_are_measured(seed):
 
 def test_clock_plan_resamples_exactly_like_resample_warped():
     rng = np.random.default_rng(3)
+    a_idx, b_idx = np.array([0, 2, 4]), np.array([1, 3, 0])
     for frames in (1, 2, 17, 200):
         t = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rng.uniform(0.2, 3.0, frames - 1) / FPS)])
         v = rng.normal(size=(frames, 5, 3))
         clock, want = resample_warped(v, t, FPS)
         got_frames, idx, w = editing._clock_plan(t, FPS)
         np.testing.assert_array_equal(got_frames, np.rint(clock * FPS).astype(int))
-        m = np.arange(len(got_frames))
-        np.testing.assert_array_equal(editing._resampled(v, idx, w, m), want)  # bit for bit
-        np.testing.assert_array_equal(editing._resampled(v, idx, w, m[::3]), want[::3])
+        A, B, _, _ = kernels.track_capsules(v, idx.astype(np.int64), w, a_idx, b_idx, np.zeros(3))
+        np.testing.assert_array_equal(A, want[:, a_idx])  # bit for bit
+        np.testing.assert_array_equal(B, want[:, b_idx])
 
 
 def test_capsule_boxes_meet_for_an_overlap_just_beyond_the_tolerance():
     # segments in parallel planes a distance `gap` apart, touching the line across them at their
     # first points: their distance is `gap`, a hair under r_1 + r_2 - tol; the second box grows
-    # by 0.02 - 0.025 < 0, and the boxes still meet (along the axes and diagonally)
+    # by 0.02 - 0.025 < 0, and the boxes still meet (along the axes and diagonally).  Two bodies
+    # of two capsules each (joints 0-1, radius 0.05; joints 2-3, radius 0.02): body 1's first
+    # capsule near body 2's second, the other two far away
     rad, tol = np.array([0.05, 0.02]), 0.05
     gap = rad.sum() - tol - 1e-12
+    grow = editing._capsule_growth(rad, tol)
+    a_idx, b_idx, one = np.array([0, 2]), np.array([1, 3]), (np.zeros(1, np.int64), np.zeros(1))
+    far = np.array([[50.0, 0, 0], [50.0, 1, 0]])
     for axis in ([1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.0, 0.8]):
         u = np.array(axis)
         p, q = np.zeros(3), gap * u
         p2, q2 = p + np.cross(u, [0.3, 0.5, 0.1]), q - np.cross(u, [0.2, -0.4, 0.7])
-        assert editing._segment_distance(p, p2, q, q2) == pytest.approx(gap, abs=1e-15)
-        lo1, hi1, blo1, bhi1 = editing._capsule_boxes(p[:, None, None], p2[:, None, None], rad[:1], tol)  # (3, 1, 1)
-        lo2, hi2, blo2, bhi2 = editing._capsule_boxes(q[:, None, None], q2[:, None, None], rad[1:], tol)
-        assert editing._boxes_meet(lo1, hi1, lo2, hi2).all() and editing._boxes_meet(blo1, bhi1, blo2, bhi2).all()
-        fr, k1, k2 = editing._capsule_pairs(tuple(np.concatenate(x, axis=1) for x in zip(
-            (lo1, hi1, blo1, bhi1), (lo2, hi2, blo2, bhi2))), np.array([0]), np.array([1]))
-        assert (fr.tolist(), k1.tolist(), k2.tolist()) == ([0], [0], [1])
+        assert segment_distance(p, p2, q, q2) == pytest.approx(gap, abs=1e-15)
+        body1 = kernels.track_capsules(np.concatenate([[p, p2], far])[None], *one, a_idx, b_idx, grow)
+        body2 = kernels.track_capsules(np.concatenate([-far, [q, q2]])[None], *one, a_idx, b_idx, grow)
+        depth = kernels.capsule_depths(*body1, *body2, rad, np.zeros(1, bool))
+        assert depth[0] == pytest.approx(tol + 1e-12, abs=1e-14) and depth[0] > tol  # measured, not pruned
 
 
 def test_segment_distance_of_crossing_parallel_and_degenerate_segments():
-    d = editing._segment_distance
-    assert d(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0, -1.0, 2]), np.array([0, 1.0, 2])) == 2.0
-    parallel = d(np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([3.0, 1, 0]), np.array([5.0, 1, 0]))
-    assert parallel == pytest.approx(np.hypot(2, 1))
-    assert d(np.zeros(3), np.zeros(3), np.array([1.0, 1, 0]), np.array([1.0, -1, 0])) == 1.0  # a point
+    def d(*ends):
+        return kernels._segment_distance(*np.concatenate(ends))
+
+    assert d([-1.0, 0, 0], [1.0, 0, 0], [0, -1.0, 2], [0, 1.0, 2]) == 2.0
+    assert d([0.0, 0, 0], [1.0, 0, 0], [3.0, 1, 0], [5.0, 1, 0]) == pytest.approx(np.hypot(2, 1))
+    assert d(np.zeros(3), np.zeros(3), [1.0, 1, 0], [1.0, -1, 0]) == 1.0  # a point
     rng = np.random.default_rng(0)
     p1, q1, p2, q2 = rng.normal(size=(4, 50, 3))
     s = np.linspace(0, 1, 201)
     dense = np.linalg.norm((p1[:, None, None] + (q1 - p1)[:, None, None] * s[:, None, None])
                            - (p2[:, None, None] + (q2 - p2)[:, None, None] * s[None, :, None]), axis=-1).min(axis=(1, 2))
-    got = d(p1, q1, p2, q2)
+    got = np.array([d(*ends) for ends in zip(p1, q1, p2, q2)])
     assert np.all(got <= dense + 1e-12) and np.all(dense - got < 2e-2)  # dense: a 1/200 grid on both
+    np.testing.assert_array_equal(got, segment_distance(p1, q1, p2, q2))  # the reference's arithmetic, bit for bit

@@ -118,6 +118,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve
 from scipy.linalg.lapack import dpbtrf, dpbtrs, dtbtrs
 
+from . import kernels
 from .annotations import BODY_PARTS
 from .ground import compose, from_ground, inverse, wrap_angle
 from .retarget import CANONICAL
@@ -1353,30 +1354,6 @@ def resample_warped(
     return clock, out
 
 
-def _segment_distance(p1, q1, p2, q2) -> np.ndarray:
-    """Distances between segments ``p1 q1`` and ``p2 q2`` (broadcast ``(..., 3)`` -> ``(...)``).
-
-    The closest points are ``p1 + s (q1 - p1)`` and ``p2 + t (q2 - p2)`` with ``s, t`` in [0, 1]
-    (the clamped solution of the 2 x 2 normal equations; a degenerate segment is a point).  The
-    coordinates are taken as three separate arrays: the dot products are plain products and sums
-    (inputs such as ``A.T`` of an ``(3, n)`` array are read without copies)."""
-    p1, q1, p2, q2 = (np.moveaxis(np.asarray(v, dtype=float), -1, 0) for v in (p1, q1, p2, q2))
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-
-    def dot(u, v):
-        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-
-    a, e, f, c, b = dot(d1, d1), dot(d2, d2), dot(d2, r), dot(d1, r), dot(d1, d2)
-    a_s, e_s = np.maximum(a, 1e-12), np.maximum(e, 1e-12)
-    den = a * e - b * b
-    s = np.where(den > 1e-12 * a_s * e_s, np.clip((b * f - c * e) / np.maximum(den, 1e-300), 0.0, 1.0), 0.0)
-    t = (b * s + f) / e_s
-    s = np.where(t < 0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1, np.clip((b - c) / a_s, 0.0, 1.0), s))
-    t = np.clip(t, 0.0, 1.0)
-    diff = (p1 + d1 * s) - (p2 + d2 * t)
-    return np.sqrt(dot(diff, diff))
-
-
 def find_interpenetrations(
     positions: Sequence[np.ndarray | None], times: Sequence[np.ndarray], config: EditConfig = EditConfig(),
     hold: bool = True,
@@ -1391,27 +1368,21 @@ def find_interpenetrations(
     (a knocked-down character lies where it fell), and those frames are measured too; without
     ``hold`` only the frames where both tracks run.
     For every pair and common clock frame the bodies are ``config.capsules``, and a frame's depth
-    is the largest ``r_a + r_b - distance`` over capsule pairs.  Only capsule pairs that can
-    overlap by more than ``config.penetration_tolerance`` are measured (:func:`_capsule_boxes`):
-    boxes around whole bodies prune the frames of each pair (bounded from the track's own frames,
-    so before resampling), then, on the frames left (resampled once per track and frame), boxes
-    around single capsules prune capsules and capsule pairs (:func:`_capsule_pairs`).  A track
-    shorter than one clock step that holds no clock frame is skipped.  Returns
+    is the largest ``r_a + r_b - distance`` over capsule pairs.  Each body's capsules are
+    resampled once per clock frame, and only capsule pairs that can overlap by more than
+    ``config.penetration_tolerance`` are measured: boxes around single capsules and whole
+    bodies prune frames and pairs (:func:`choreo.kernels.capsule_depths`, a compiled loop).
+    Where both poses are held (before or after both runs) one frame of each such stretch is
+    measured for all of it.  A track shorter than one clock step that holds no clock frame is
+    skipped.  Returns
     :class:`Penetration` ``(time, i, j, depth)`` sorted by time, then pair.
     """
     caps = config.capsules
-    a_idx = np.array([CANONICAL.index(c[0]) for c in caps])
-    b_idx = np.array([CANONICAL.index(c[1]) for c in caps])
+    a_idx = np.array([CANONICAL.index(c[0]) for c in caps], np.int64)
+    b_idx = np.array([CANONICAL.index(c[1]) for c in caps], np.int64)
     rad = np.array([c[2] for c in caps], dtype=float)
     tol = config.penetration_tolerance
-    C = len(caps)
-    # a body box is its capsule boxes' union: per joint, the largest growth of its capsules
-    # (-inf for joints on no capsule: they bound nothing)
     grow = _capsule_growth(rad, tol)
-    joint_grow = np.full(len(CANONICAL), -np.inf)
-    np.maximum.at(joint_grow, a_idx, grow)
-    np.maximum.at(joint_grow, b_idx, grow)
-    joint_grow = joint_grow[:, None, None]
     plans = []
     for n, (pos, t) in enumerate(zip(positions, times)):
         if pos is None:
@@ -1431,82 +1402,28 @@ def find_interpenetrations(
             b, a = int(frames[0] - lo), int(hi - frames[-1])
             plans[q] = (n, pos, np.arange(lo, hi + 1), np.concatenate([np.full(b, idx[0]), idx, np.full(a, idx[-1])]),
                         np.concatenate([np.full(b, w[0]), w, np.full(a, w[-1])]))
-    tracks = []  # (track index, clock frames, positions, plan idx, plan w, body lo (3, M), body hi)
-    for n, pos, frames, idx, w in plans:
-        # a resampled joint lies between the same joint at the two neighbouring frames: the body
-        # box of a clock frame is within the union of theirs
-        jxf = np.ascontiguousarray(pos.transpose(1, 2, 0))  # (J, 3, F): reduce over joints slab by slab
-        blo, bhi = (jxf - joint_grow).min(axis=0), (jxf + joint_grow).max(axis=0)  # (3, F)
-        nxt = np.minimum(idx + 1, len(pos) - 1)
-        tracks.append((n, frames, pos, idx, w, np.minimum(blo[:, idx], blo[:, nxt]),
-                       np.maximum(bhi[:, idx], bhi[:, nxt])))
-    # pair frames whose body boxes meet: (track slot 1, track slot 2, clock frame)
-    e1, e2, ef = [], [], []
-    copies = []  # (slot 1, slot 2, frame measured, the frames that repeat it): both poses held
-    for x, (nx, fi, _, _, _, bloi, bhii) in enumerate(tracks):
-        for y in range(x + 1, len(tracks)):
-            ny, fj, _, _, _, bloj, bhij = tracks[y]
+    # every body's capsules and boxes on every frame of its clock (compiled: choreo.kernels)
+    bodies = [(n, frames, kernels.track_capsules(np.ascontiguousarray(pos), idx.astype(np.int64),
+                                                 np.ascontiguousarray(w, dtype=float), a_idx, b_idx, grow))
+              for n, pos, frames, idx, w in plans]
+    out: list[Penetration] = []
+    for x, (nx, fi, caps_x) in enumerate(bodies):
+        for ny, fj, caps_y in bodies[x + 1:]:
             lo, hi = max(fi[0], fj[0]), min(fi[-1], fj[-1])
             if hi < lo:
                 continue
-            si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
-            near = np.flatnonzero(_boxes_meet(bloi[:, si], bhii[:, si], bloj[:, sj], bhij[:, sj])) + lo
-            if hold:  # where both hold a pose (before or after their runs), measure one frame of each stretch
+            f = np.arange(lo, hi + 1)
+            same = np.zeros(len(f), bool)
+            if hold:  # both poses held (before or after their runs) as on the frame before: the same depth
                 (ax, bx), (ay, by) = running[nx], running[ny]
-                held = ((near < ax) | (near > bx)) & ((near < ay) | (near > by))
-                key = np.where(held, 2 * (near > bx) + (near > by), -1)
-                for k in np.unique(key[held]):
-                    f = near[key == k]
-                    copies.append((x, y, int(f[0]), f[1:]))
-                near = near[~held | np.r_[True, key[1:] != key[:-1]]]
-            e1.append(np.full(len(near), x))
-            e2.append(np.full(len(near), y))
-            ef.append(near)
-    if not ef or not sum(map(len, ef)):
-        return []
-    e1, e2, ef = np.concatenate(e1), np.concatenate(e2), np.concatenate(ef)
-    # the needed clock frames of every track, resampled once: rows of X (3, rows, J)
-    X, row_of = [], []
-    base = 0
-    for x, (_, frames, pos, idx, w, _, _) in enumerate(tracks):
-        need = np.unique(np.concatenate([ef[e1 == x], ef[e2 == x]])) - frames[0]
-        X.append(np.moveaxis(_resampled(pos, idx, w, need), 2, 0))
-        row_of.append((need, base))
-        base += len(need)
-    X = np.concatenate(X, axis=1)
-    r1 = np.empty(len(ef), np.int64)
-    r2 = np.empty(len(ef), np.int64)
-    for x, (need, b) in enumerate(row_of):
-        for r, e in ((r1, e1), (r2, e2)):
-            sel = e == x
-            r[sel] = b + np.searchsorted(need, ef[sel] - tracks[x][1][0])
-    A, B = np.take(X, a_idx, axis=2), np.take(X, b_idx, axis=2)  # (3, rows, C)
-    boxes = _capsule_boxes(A, B, rad, tol)
-    A, B = A.reshape(3, -1), B.reshape(3, -1)
-    out: list[Penetration] = []
-    chunk = max(1, 1_000_000 // C ** 2)  # pair frames at a time: bounds the capsule-pair arrays
-    for s in range(0, len(ef), chunk):
-        q = slice(s, s + chunk)
-        fr, k1, k2 = _capsule_pairs(boxes, r1[q], r2[q])
-        if len(fr) == 0:
-            continue
-        take = np.take
-        dist = _segment_distance(take(A, k1, axis=1).T, take(B, k1, axis=1).T,
-                                 take(A, k2, axis=1).T, take(B, k2, axis=1).T)
-        # pairs come pair frame by pair frame: each one's deepest overlap
-        starts = np.flatnonzero(np.r_[True, fr[1:] != fr[:-1]])
-        depth = np.maximum.reduceat(rad[k1 % C] + rad[k2 % C] - dist, starts)
-        hit = depth > tol
-        pf = fr[starts[hit]] + s
-        out.extend(Penetration(float(f / config.fps), tracks[i][0], tracks[j][0], float(d))
-                   for f, i, j, d in zip(ef[pf].tolist(), e1[pf].tolist(), e2[pf].tolist(), depth[hit].tolist()))
-    if copies:
-        found = {(p.time, p.i, p.j): p.depth for p in out}
-        for x, y, f0, more in copies:
-            i, j = tracks[x][0], tracks[y][0]
-            d = found.get((float(f0 / config.fps), i, j))
-            if d is not None:
-                out.extend(Penetration(float(f / config.fps), i, j, d) for f in more.tolist())
+                sx = np.where(f < ax, 1, np.where(f > bx, 2, 0))
+                sy = np.where(f < ay, 1, np.where(f > by, 2, 0))
+                same[1:] = (sx[1:] > 0) & (sy[1:] > 0) & (sx[1:] == sx[:-1]) & (sy[1:] == sy[:-1])
+            si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
+            depth = kernels.capsule_depths(*(c[si] for c in caps_x), *(c[sj] for c in caps_y), rad, same)
+            hit = np.flatnonzero(depth > tol)
+            out.extend(Penetration(float(t / config.fps), nx, ny, float(d))
+                       for t, d in zip(f[hit].tolist(), depth[hit].tolist()))
     out.sort()
     return out
 
@@ -1515,7 +1432,7 @@ def _clock_plan(times: np.ndarray, fps: float, who: str = "find_interpenetration
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """How a track with frame ``times`` ``(F,)`` goes on the ``fps`` clock (:func:`resample_warped`):
     ``(clock frame numbers (M,), frame before (M,), weight of the frame after (M,))``; the value at
-    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`_resampled`).  ``who``
+    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`choreo.kernels.track_capsules`).  ``who``
     names the caller in errors."""
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) == 0:
@@ -1533,13 +1450,6 @@ def _clock_plan(times: np.ndarray, fps: float, who: str = "find_interpenetration
     return frames, idx, w
 
 
-def _resampled(v: np.ndarray, idx: np.ndarray, w: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """Values ``v (F, ...)`` at clock frames ``m`` (positions in the plan) of a :func:`_clock_plan`
-    ``(idx, w)``: the same arithmetic as :func:`resample_warped`, on those frames only."""
-    k, wm = idx[m], w[m].reshape((-1,) + (1,) * (v.ndim - 1))
-    return v[k] * (1.0 - wm) + v[np.minimum(k + 1, len(v) - 1)] * wm
-
-
 #: Slack (m) added to every capsule box: covers rounding, so that no pair whose computed depth
 #: exceeds the tolerance is pruned.
 _BOX_SLACK = 1e-9
@@ -1548,56 +1458,3 @@ _BOX_SLACK = 1e-9
 def _capsule_growth(rad: np.ndarray, tol: float) -> np.ndarray:
     """How far each capsule's box reaches beyond its segment: ``rad - tol / 2`` plus :data:`_BOX_SLACK`."""
     return rad - 0.5 * tol + _BOX_SLACK
-
-
-def _capsule_boxes(A: np.ndarray, B: np.ndarray, rad: np.ndarray, tol: float) -> tuple[np.ndarray, ...]:
-    """Axis-aligned boxes that prune the interpenetration test.  Capsule ``c`` at frame ``f`` is the
-    segment from ``A[:, f, c]`` to ``B[:, f, c]`` (``(3, F, C)``, x y z first) swept by ``rad[c]``.
-
-    Returns ``(lo, hi, body_lo, body_hi)``: ``lo``/``hi`` ``(3, F, C)`` the segment's box grown by
-    :func:`_capsule_growth`, ``body_lo``/``body_hi`` ``(3, F)`` the union of a frame's boxes.  Two
-    capsules that overlap by more than ``tol`` (``distance < r_a + r_b - tol``) have meeting boxes
-    (:func:`_boxes_meet`): on every axis their segments' extents are closer than the distance,
-    which is less than the sum of the two growths.  (The test compares ``lo <= hi`` as written,
-    so a growth may be negative, for a radius under ``tol / 2``.)  So do either capsule's box and
-    a box holding the other body's boxes, and two such body boxes."""
-    grow = _capsule_growth(rad, tol)
-    lo, hi = np.minimum(A, B) - grow, np.maximum(A, B) + grow
-    return lo, hi, lo.min(axis=-1), hi.max(axis=-1)
-
-
-def _boxes_meet(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
-    """Whether boxes ``(3, ...)`` (x y z first) meet on every axis (broadcast; touching counts)."""
-    m = (lo1[0] <= hi2[0]) & (lo2[0] <= hi1[0])
-    for k in (1, 2):
-        m &= (lo1[k] <= hi2[k]) & (lo2[k] <= hi1[k])
-    return m
-
-
-def _capsule_pairs(boxes: tuple[np.ndarray, ...], r1: np.ndarray, r2: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Capsule pairs whose boxes meet, for ``n`` pairs of bodies: body 1 of pair ``q`` is row
-    ``r1[q]`` of the :func:`_capsule_boxes` ``(lo, hi, body_lo, body_hi)`` (rows of ``C``
-    capsules), body 2 row ``r2[q]``.  Only capsules whose box meets the other body's box are
-    paired.  Returns ``(q, k1, k2)`` sorted by ``q``, where ``k = row * C + capsule`` indexes the
-    rows' capsules flat."""
-    lo, hi, blo, bhi = boxes
-    C = lo.shape[2]
-    take = np.take
-    lohi = np.concatenate([lo, hi])  # (6, rows, C)
-    b1, b2 = take(lohi, r1, axis=1), take(lohi, r2, axis=1)  # (6, n, C)
-    m1 = _boxes_meet(b1[:3], b1[3:], take(blo, r2, axis=1)[:, :, None], take(bhi, r2, axis=1)[:, :, None])
-    m2 = _boxes_meet(b2[:3], b2[3:], take(blo, r1, axis=1)[:, :, None], take(bhi, r1, axis=1)[:, :, None])
-    j1, j2 = np.flatnonzero(m1), np.flatnonzero(m2)  # q * C + capsule, by q
-    q1, q2 = j1 // C, j2 // C
-    b1, b2 = take(b1.reshape(6, -1), j1, axis=1), take(b2.reshape(6, -1), j2, axis=1)  # (6, listed)
-    # every listed capsule of body 1 with every listed capsule of body 2 of the same pair
-    n2 = np.bincount(q2, minlength=len(r1))
-    reps = n2[q1]
-    e1 = np.repeat(np.arange(len(j1)), reps)
-    e2 = np.repeat(np.cumsum(n2)[q1] - np.cumsum(reps), reps) + np.arange(len(e1))
-    b1, b2 = take(b1, e1, axis=1), take(b2, e2, axis=1)
-    keep = _boxes_meet(b1[:3], b1[3:], b2[:3], b2[3:])
-    e1, e2 = e1[keep], e2[keep]
-    q = q1[e1]
-    return q, r1[q] * C + j1[e1] % C, r2[q] * C + j2[e2] % C

@@ -1,0 +1,157 @@
+"""Compiled loops (numba) for the per-candidate hot spots of scene synthesis.
+
+A candidate of the three-person example is assembled, sampled and edited in a few tens of
+milliseconds; at that size most of numpy's time goes to the calls themselves (a gather, a
+multiply, a comparison, each on its own pass over arrays of a few thousand entries).  The loops
+here fuse such chains into one pass.  Each does exactly the arithmetic of the numpy code it
+replaces, in the same order and precision (numba compiles without fast-math: no reassociation,
+no fused multiply-adds), so results are the same bits; the tests compare them with plain numpy
+references.
+
+* :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
+  on its clock and one pair of bodies over their common clock frames
+  (:func:`choreo.editing.find_interpenetrations`).
+
+Compiled code is cached on disk next to this file (``cache=True``; numba falls back to a user
+cache folder where that is not writable), so only the first run after an install compiles
+(a few seconds); :func:`warm_up` compiles everything up front, as
+:func:`choreo.synthesis.generate` does before it forks workers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# --------------------------------------------------------------------------- interpenetration
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
+    """:func:`choreo.editing._segment_distance` of one pair of segments (the same operations)."""
+    d1x, d1y, d1z = q1x - p1x, q1y - p1y, q1z - p1z
+    d2x, d2y, d2z = q2x - p2x, q2y - p2y, q2z - p2z
+    rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    a_s, e_s = max(a, 1e-12), max(e, 1e-12)
+    den = a * e - b * b
+    s = 0.0
+    if den > 1e-12 * a_s * e_s:
+        s = min(max((b * f - c * e) / max(den, 1e-300), 0.0), 1.0)
+    t = (b * s + f) / e_s
+    if t < 0:
+        s = min(max(-c / a_s, 0.0), 1.0)
+    elif t > 1:
+        s = min(max((b - c) / a_s, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    ex = (p1x + d1x * s) - (p2x + d2x * t)
+    ey = (p1y + d1y * s) - (p2y + d2y * t)
+    ez = (p1z + d1z * s) - (p2z + d2z * t)
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@njit(cache=True, nogil=True)
+def track_capsules(pos, idx, w, a_idx, b_idx, grow):
+    """A body's capsules on every frame of its clock, and their boxes.
+
+    ``pos (F, J, 3)`` the track's joint positions; clock frame ``m`` is ``pos[idx[m]] (1 - w[m])
+    + pos[min(idx[m] + 1, F - 1)] w[m]`` (:func:`choreo.editing._resampled`); capsule ``c`` runs
+    from joint ``a_idx[c]`` to ``b_idx[c]`` and its box reaches ``grow[c]`` beyond the segment
+    (:func:`choreo.editing._capsule_growth`).  Returns the ends ``A``, ``B`` ``(M, C, 3)``, the
+    boxes ``(M, C, 6)`` and the body boxes ``(M, 6)`` (their union), boxes as
+    ``[lo x, lo y, lo z, hi x, hi y, hi z]``."""
+    M, C, F = len(idx), len(a_idx), pos.shape[0]
+    A = np.empty((M, C, 3))
+    B = np.empty((M, C, 3))
+    box = np.empty((M, C, 6))
+    body = np.empty((M, 6))
+    for m in range(M):
+        k0 = idx[m]
+        k1 = min(k0 + 1, F - 1)
+        wm = w[m]
+        for d in range(3):
+            body[m, d] = np.inf
+            body[m, 3 + d] = -np.inf
+        for c in range(C):
+            ja, jb = a_idx[c], b_idx[c]
+            for d in range(3):
+                a = pos[k0, ja, d] * (1.0 - wm) + pos[k1, ja, d] * wm
+                b = pos[k0, jb, d] * (1.0 - wm) + pos[k1, jb, d] * wm
+                A[m, c, d] = a
+                B[m, c, d] = b
+                lo = min(a, b) - grow[c]
+                hi = max(a, b) + grow[c]
+                box[m, c, d] = lo
+                box[m, c, 3 + d] = hi
+                body[m, d] = min(body[m, d], lo)
+                body[m, 3 + d] = max(body[m, 3 + d], hi)
+    return A, B, box, body
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _meet(b1, i, b2, j):
+    """Whether boxes ``b1[i]`` and ``b2[j]`` (``[lo x, lo y, lo z, hi x, hi y, hi z]``) meet
+    (touching counts)."""
+    return (b1[i, 0] <= b2[j, 3] and b2[j, 0] <= b1[i, 3] and b1[i, 1] <= b2[j, 4] and b2[j, 1] <= b1[i, 4]
+            and b1[i, 2] <= b2[j, 5] and b2[j, 2] <= b1[i, 5])
+
+
+@njit(cache=True, nogil=True)
+def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
+    """The deepest overlap ``max(r_a + r_b - distance)`` of two bodies on each common frame.
+
+    Body ``k``'s frame ``m``: capsule ends ``Ak[m]``, ``Bk[m]`` ``(C, 3)`` and boxes
+    ``boxk[m]``, ``bodyk[m]`` (:func:`track_capsules`); ``rad (C,)``.  Only capsule pairs whose
+    boxes meet, each box meeting the other body's, are measured; a frame whose body boxes do
+    not meet, or with no such pair, gets ``-inf``.  Pruning loses nothing above the tolerance:
+    two capsules that overlap by more than ``tol`` (``distance < r_a + r_b - tol``) have meeting
+    boxes -- on every axis their segments' extents are closer than the distance, which is less
+    than the sum of the two growths -- and so do either capsule's box and the other body's box.
+    ``same[m]``: frame ``m`` shows the same two poses as frame ``m - 1`` (both held), so its
+    depth is copied.  Returns ``(M,)``."""
+    M, C = A1.shape[0], A1.shape[1]
+    out = np.full(M, -np.inf)
+    near1 = np.empty(C, np.int64)
+    near2 = np.empty(C, np.int64)
+    for m in range(M):
+        if same[m] and m > 0:
+            out[m] = out[m - 1]
+            continue
+        if not _meet(body1, m, body2, m):
+            continue
+        n1 = n2 = 0
+        for c in range(C):  # capsules whose box meets the other body's
+            if _meet(box1[m], c, body2, m):
+                near1[n1] = c
+                n1 += 1
+            if _meet(box2[m], c, body1, m):
+                near2[n2] = c
+                n2 += 1
+        best = -np.inf
+        for x in range(n1):
+            c1 = near1[x]
+            for y in range(n2):
+                c2 = near2[y]
+                if not _meet(box1[m], c1, box2[m], c2):
+                    continue
+                dist = _segment_distance(A1[m, c1, 0], A1[m, c1, 1], A1[m, c1, 2],
+                                         B1[m, c1, 0], B1[m, c1, 1], B1[m, c1, 2],
+                                         A2[m, c2, 0], A2[m, c2, 1], A2[m, c2, 2],
+                                         B2[m, c2, 0], B2[m, c2, 1], B2[m, c2, 2])
+                best = max(best, (rad[c1] + rad[c2]) - dist)
+        out[m] = best
+    return out
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel, on tiny inputs of the types the callers pass."""
+    i64 = np.int64
+    A, B, box, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
+                                     np.zeros(1, i64), np.ones(1))
+    capsule_depths(A, B, box, body, A, B, box, body, np.ones(1), np.zeros(1, np.bool_))
