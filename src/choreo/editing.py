@@ -115,8 +115,7 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import cho_factor, cho_solve
-from scipy.linalg.lapack import dpbtrf, dpbtrs, dtbtrs
+from scipy.linalg.lapack import dpbtrf, dpbtrs, dpotrf, dpotrs, dtbtrs
 
 from . import kernels
 from .annotations import BODY_PARTS
@@ -492,23 +491,17 @@ class _BandFactor:
     ``base = A_II - W^T W``.  ``W`` is block-diagonal by segment (a segment's interface columns
     are nonzero from the first of them to the segment's end), so it is kept as ``blocks``
     ``(st, b, c0, c1, W_s)``: rows ``st:b``, columns ``c0:c1`` (a scene of 20 characters with
-    60,000 frames and 70 interactions: 30 MB instead of a dense 640 MB).  Raises
+    60,000 frames and 70 interactions: 30 MB instead of a dense 640 MB).  Clearing the interface
+    and ``W``'s forward substitutions (one per interface column, from its band to its segment's
+    end) are compiled loops (:mod:`choreo.kernels`); the factorization is LAPACK's.  Raises
     ``numpy.linalg.LinAlgError`` when ``A_RR`` is not positive definite.
     """
 
     def __init__(self, ab: np.ndarray, iface: np.ndarray, segments: Sequence[tuple[int, int]]) -> None:
-        bw, N = ab.shape[0] - 1, ab.shape[1]
-        self.iface = iface
+        iface = self.iface = np.asarray(iface, np.int64)
         k = len(iface)
-        band = ab
-        if k:
-            band = ab.copy()
-            band[:, iface] = 0.0
-            d = np.arange(1, bw + 1)[:, None]
-            c = iface[None, :] - d
-            ok = c >= 0
-            band[np.broadcast_to(d, c.shape)[ok], c[ok]] = 0.0  # A[i, i - d]
-            band[0, iface] = 1.0
+        ab = np.ascontiguousarray(ab, dtype=float)
+        band = kernels.clear_interface(ab, iface) if k else ab
         self.l, info = dpbtrf(band, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
@@ -516,44 +509,14 @@ class _BandFactor:
         self.base = np.zeros((k, k))
         if not k:
             return
-        # A's columns at the interface from the band: rows iface + d, |d| <= bw, column by column
-        off = np.arange(-bw, bw + 1)[None, :]
-        nb = iface[:, None] + off
-        ok = (nb >= 0) & (nb < N)
-        col = np.broadcast_to(np.arange(k)[:, None], nb.shape)[ok]
-        row = nb[ok]
-        vals = ab[np.broadcast_to(np.abs(off), nb.shape)[ok], np.minimum(nb, iface[:, None])[ok]]
-        at = np.searchsorted(iface, row)
-        in_i = (at < k) & (iface[np.minimum(at, k - 1)] == row)
-        a_ii = np.zeros((k, k))
-        a_ii[at[in_i], col[in_i]] = vals[in_i]
-        row, col, vals = row[~in_i], col[~in_i], vals[~in_i]  # A_RI's entries, by column
-        bounds = np.asarray(segments, int).reshape(-1, 2)
+        bounds = np.asarray(segments, np.int64).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
-        # clusters of interface unknowns within a band of one another (one frame's dofs): W's
-        # columns of a cluster start together, at A_RI's first entry
-        new = np.ones(k, bool)
-        new[1:] = (np.diff(iface) > bw) | (np.diff(owner) != 0)
-        first = np.flatnonzero(new)
-        ends = np.append(first[1:], k)
+        a_ii, blocks, flat = kernels.interface_solve(ab, np.ascontiguousarray(self.l), iface, owner, bounds)
         wtw = np.zeros((k, k))
-        for sg in np.unique(owner):
-            cols = np.flatnonzero(owner == sg)
-            c0s, c1s = int(cols[0]), int(cols[-1]) + 1  # a segment's interface columns are consecutive
-            lo, b = int(bounds[sg, 0]), int(bounds[sg, 1])
-            st = max(lo, int(iface[c0s]) - bw)
-            w = np.zeros((b - st, c1s - c0s))
-            mine = (first >= c0s) & (first < c1s)  # the segment's clusters
-            for c0, c1 in zip(first[mine], ends[mine]):
-                cst = max(lo, int(iface[c0]) - bw)
-                e0, e1 = np.searchsorted(col, [c0, c1])
-                r, c, v = row[e0:e1], col[e0:e1], vals[e0:e1]
-                keep = (r >= cst) & (r < b)  # entries outside the segment are zeros of the band
-                rhs = np.zeros((b - cst, c1 - c0))
-                rhs[r[keep] - cst, c[keep] - c0] = v[keep]
-                w[cst - st:, c0 - c0s:c1 - c0s], _ = dtbtrs(self.l[:, cst:b], rhs, uplo="L")
-            self.blocks.append((st, b, c0s, c1s, w))
-            wtw[c0s:c1s, c0s:c1s] = w.T @ w
+        for st, b, c0, c1, off in blocks.tolist():
+            w = flat[off:off + (b - st) * (c1 - c0)].reshape(c1 - c0, b - st).T  # stored column by column
+            self.blocks.append((st, b, c0, c1, w))
+            wtw[c0:c1, c0:c1] = w.T @ w
         self.base = a_ii - wtw
 
 
@@ -565,7 +528,7 @@ class _Banded:
     ``U`` (:class:`_Rows`, ``(r, N)``) holds the interaction rows that couple tracks.  The matrix
     is factorized by block Cholesky with the unknowns the interaction rows touch (the interface
     ``I``) eliminated last (:class:`_BandFactor`): the rest ``R`` keeps ``A``'s band (LAPACK
-    ``pbtrf``), ``W = L_R^-1 A_RI`` takes one triangular solve per interface frame, within its
+    ``pbtrf``), ``W = L_R^-1 A_RI`` takes one forward substitution per interface column, within its
     own segment (so ``W^T W`` is block-diagonal by segment), and the interface's Schur
     complement ``A_II + (U^T U)_II - W^T W`` is small and dense.  This is Cholesky of the whole
     matrix in another order, so as stable as that (a Woodbury update of ``A`` is not: ``A``
@@ -591,7 +554,10 @@ class _Banded:
         uu = np.zeros((u.count if u is not None else 0, len(f.iface)))
         if u is not None:
             np.add.at(uu, (u.rows, at), u.vals)
-        self.schur = cho_factor(f.base + uu.T @ uu, check_finite=False)
+        # LAPACK directly (as scipy's cho_factor / cho_solve call it, without their per-call checks)
+        self.schur, info = dpotrf(f.base + uu.T @ uu, lower=0, clean=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"interface matrix not positive definite (LAPACK potrf info {info})")
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape."""
@@ -607,7 +573,7 @@ class _Banded:
             r = b2[f.iface].copy()
             for st, end, c0, c1, w in f.blocks:
                 r[c0:c1] -= w.T @ y[st:end]
-            x_i = cho_solve(self.schur, r, check_finite=False)
+            x_i, _ = dpotrs(self.schur, r, lower=0)
             for st, end, c0, c1, w in f.blocks:
                 y[st:end] -= w @ x_i[c0:c1]
             x, _ = dtbtrs(f.l, y, uplo="L", trans="T")

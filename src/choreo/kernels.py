@@ -8,6 +8,8 @@ replaces, in the same order and precision (numba compiles without fast-math: no 
 no fused multiply-adds), so results are the same bits; the tests compare them with plain numpy
 references.
 
+* :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
+  factorization of the editor's banded systems (:class:`choreo.editing._BandFactor`).
 * :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
   on its clock and one pair of bodies over their common clock frames
   (:func:`choreo.editing.find_interpenetrations`).
@@ -24,6 +26,91 @@ import math
 
 import numpy as np
 from numba import njit
+
+# --------------------------------------------------------------------------- banded solves
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _band_at(ab, i, j):
+    """``A[i, j]`` of a symmetric matrix in LAPACK lower band storage ``ab[d, c] = A[c + d, c]``
+    (0 outside the band)."""
+    if i < j:
+        i, j = j, i
+    d = i - j
+    return ab[d, j] if d < ab.shape[0] else 0.0
+
+
+@njit(cache=True, nogil=True)
+def clear_interface(ab, iface):
+    """A copy of the band ``ab`` with the rows and columns ``iface`` (sorted) cleared and 1 on
+    their diagonal: ``A_RR`` with the interface unknowns set apart."""
+    out = ab.copy()
+    bw = ab.shape[0] - 1
+    for c in iface:
+        for d in range(bw + 1):
+            out[d, c] = 0.0  # column c below the diagonal
+            if c - d >= 0:
+                out[d, c - d] = 0.0  # row c left of the diagonal
+        out[0, c] = 1.0
+    return out
+
+
+@njit(cache=True, nogil=True)
+def interface_solve(ab, l, iface, owner, bounds):
+    """``A_II`` and ``W = L_R^-1 A_RI`` for :class:`choreo.editing._BandFactor`.
+
+    ``ab``: ``A``'s lower band ``(bw + 1, N)``; ``l``: the banded Cholesky factor of
+    :func:`clear_interface` of it (LAPACK ``pbtrf``); ``iface (k,)`` sorted; ``owner (k,)`` the
+    segment of each interface unknown (so nondecreasing), ``bounds (S, 2)`` the segments (``A``
+    is block-diagonal over them).  ``W`` is block-diagonal by segment: a segment's interface
+    columns are nonzero from the first of them (less the band) to the segment's end, and column
+    ``c`` from ``iface[c] - bw`` on, where its forward substitution starts.  Returns ``(a_ii
+    (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0, c1,
+    offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored column by column
+    at ``flat[offset:]``."""
+    bw, k = ab.shape[0] - 1, len(iface)
+    a_ii = np.zeros((k, k))
+    for c in range(k):
+        for c2 in range(max(0, c - bw), min(k, c + bw + 1)):
+            if abs(iface[c2] - iface[c]) <= bw:
+                a_ii[c2, c] = _band_at(ab, iface[c2], iface[c])
+    n_seg = 0
+    for c in range(k):
+        if c == 0 or owner[c] != owner[c - 1]:
+            n_seg += 1
+    blocks = np.empty((n_seg, 5), np.int64)
+    size, q = 0, -1
+    for c in range(k):
+        if c == 0 or owner[c] != owner[c - 1]:
+            q += 1
+            sg = owner[c]
+            blocks[q, 0] = max(bounds[sg, 0], iface[c] - bw)
+            blocks[q, 1] = bounds[sg, 1]
+            blocks[q, 2] = c
+            blocks[q, 4] = size
+        blocks[q, 3] = c + 1
+        size += blocks[q, 1] - blocks[q, 0]
+    flat = np.zeros(size)
+    for q in range(n_seg):
+        st, end, c0, c1, off = blocks[q]
+        rows = end - st
+        for c in range(c0, c1):
+            g = iface[c]
+            y = flat[off + (c - c0) * rows:off + (c - c0 + 1) * rows]
+            first = max(st, g - bw)
+            for i in range(first, min(end, g + bw + 1)):  # A_RI's column: A[i, g] on rows off the interface
+                y[i - st] = _band_at(ab, i, g)
+            for c2 in range(max(c0, c - bw), min(c1, c + bw + 1)):
+                y[iface[c2] - st] = 0.0
+            for j in range(first, end):  # forward substitution L y = A_RI[:, c], column by column
+                t = y[j - st]
+                if t != 0.0:
+                    t /= l[0, j]
+                    y[j - st] = t
+                    for d in range(1, min(bw, end - 1 - j) + 1):
+                        y[j + d - st] -= t * l[d, j]
+    return a_ii, blocks, flat
+
 
 # --------------------------------------------------------------------------- interpenetration
 
@@ -152,6 +239,8 @@ def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel, on tiny inputs of the types the callers pass."""
     i64 = np.int64
+    ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
+    interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
     A, B, box, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
                                      np.zeros(1, i64), np.ones(1))
     capsule_depths(A, B, box, body, A, B, box, body, np.ones(1), np.zeros(1, np.bool_))
