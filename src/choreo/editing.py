@@ -1003,17 +1003,12 @@ def _activity(tracks: Sequence[Track], layout: _Layout) -> np.ndarray | None:
     as assembled; 0 on tracks without positions), or None when no track has positions."""
     if all(tr.positions is None for tr in tracks):
         return None
-    ends = [CANONICAL.index(j) for j in _ACTIVE_JOINTS]
+    ends = np.array([CANONICAL.index(j) for j in _ACTIVE_JOINTS], np.int64)
     hips = CANONICAL.index("Hips")
-    out = []
-    for tr in tracks:
-        if tr.positions is None:
-            out.append(np.zeros(max(tr.n_frames - 1, 0)))
-            continue
-        rel = tr.positions[:, ends] - tr.positions[:, hips:hips + 1]
-        step = np.linalg.norm(np.diff(rel, axis=0), axis=-1).max(axis=-1) if tr.n_frames > 1 else np.zeros(0)
-        out.append(step / np.diff(tr.times))
-    return np.concatenate(out)
+    return np.concatenate([np.zeros(max(tr.n_frames - 1, 0)) if tr.positions is None else
+                           kernels.part_speeds(np.ascontiguousarray(tr.positions, dtype=float), ends, hips,
+                                               np.ascontiguousarray(tr.times, dtype=float))
+                           for tr in tracks])
 
 
 class _Temporal:
@@ -1250,17 +1245,12 @@ def foot_slide(tracks: Sequence[Track], edited: Sequence[np.ndarray | None],
     warped ``times``).  Over every planted (step, foot) of every track with positions; ``(0, 0)``
     when there are none.  The capture's own foot skate (typically a few cm/s) is included.
     """
-    feet = [CANONICAL.index(j) for j in FEET]
-    speeds = []
-    for tr, pos, t in zip(tracks, edited, times):
-        if tr.positions is None or pos is None or tr.n_frames < 2:
-            continue
-        p0, p1 = tr.positions[:, feet], pos[:, feet]
-        h = p0[..., 1]
-        v0 = np.hypot(*np.diff(p0[..., [0, 2]], axis=0).transpose(2, 0, 1)) / np.diff(tr.times)[:, None]
-        planted = (v0 < PLANTED_SPEED) & (h[:-1] <= h.min(axis=0) + PLANTED_HEIGHT)
-        v1 = np.hypot(*np.diff(p1[..., [0, 2]], axis=0).transpose(2, 0, 1)) / np.diff(np.asarray(t))[:, None]
-        speeds.append(v1[planted])
+    feet = np.array([CANONICAL.index(j) for j in FEET], np.int64)
+    c = np.ascontiguousarray
+    speeds = [kernels.planted_slides(c(tr.positions, dtype=float), c(tr.times, dtype=float), c(pos, dtype=float),
+                                     c(t, dtype=float), feet, PLANTED_SPEED, PLANTED_HEIGHT)
+              for tr, pos, t in zip(tracks, edited, times)
+              if tr.positions is not None and pos is not None and tr.n_frames >= 2]
     s = np.concatenate(speeds) if speeds else np.zeros(0)
     if not len(s):
         return 0.0, 0.0
@@ -1282,11 +1272,8 @@ def apply_ground_edit(positions: np.ndarray, old_ground: np.ndarray, new_ground:
             f"got {pos.shape}, {old.shape}, {new.shape}"
         )
     m = compose(from_ground(new), inverse(from_ground(old)))
-    c = m.r[:, None] * (pos[..., 2] + 1j * pos[..., 0]) + m.p[:, None]
-    out = pos.copy()
-    out[..., 0] = c.imag
-    out[..., 2] = c.real
-    return out
+    return kernels.ground_edit(np.ascontiguousarray(pos), np.ascontiguousarray(m.r, dtype=complex),
+                               np.ascontiguousarray(m.p, dtype=complex))
 
 
 def resample_warped(

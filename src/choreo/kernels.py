@@ -10,6 +10,8 @@ references.
 
 * :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
   factorization of the editor's banded systems (:class:`choreo.editing._BandFactor`).
+* :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
+  joint positions (edited positions, the time warp's activity, foot slide).
 * :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
   on its clock and one pair of bodies over their common clock frames
   (:func:`choreo.editing.find_interpenetrations`).
@@ -110,6 +112,67 @@ def interface_solve(ab, l, iface, owner, bounds):
                     for d in range(1, min(bw, end - 1 - j) + 1):
                         y[j + d - st] -= t * l[d, j]
     return a_ii, blocks, flat
+
+
+# --------------------------------------------------------------------------- joint positions
+
+
+@njit(cache=True, nogil=True)
+def ground_edit(pos, mr, mp):
+    """:func:`choreo.editing.apply_ground_edit`: every frame ``f`` of ``pos (F, J, 3)`` moved on
+    the floor by the transform ``(mr[f], mp[f])`` (complex ``z + i x``; heights kept)."""
+    F, J = pos.shape[0], pos.shape[1]
+    out = np.empty((F, J, 3))
+    for f in range(F):
+        r, p = mr[f], mp[f]
+        for j in range(J):
+            c = r * complex(pos[f, j, 2], pos[f, j, 0]) + p
+            out[f, j, 0] = c.imag
+            out[f, j, 1] = pos[f, j, 1]
+            out[f, j, 2] = c.real
+    return out
+
+
+@njit(cache=True, nogil=True)
+def part_speeds(pos, parts, hips, times):
+    """Per frame step ``(F - 1,)``: the fastest of joints ``parts`` relative to joint ``hips``
+    (m/s; ``pos (F, J, 3)``, ``times (F,)``), for :func:`choreo.editing._activity`."""
+    F = pos.shape[0]
+    out = np.zeros(max(F - 1, 0))
+    for f in range(F - 1):
+        best = 0.0
+        for e in parts:
+            dx = (pos[f + 1, e, 0] - pos[f + 1, hips, 0]) - (pos[f, e, 0] - pos[f, hips, 0])
+            dy = (pos[f + 1, e, 1] - pos[f + 1, hips, 1]) - (pos[f, e, 1] - pos[f, hips, 1])
+            dz = (pos[f + 1, e, 2] - pos[f + 1, hips, 2]) - (pos[f, e, 2] - pos[f, hips, 2])
+            best = max(best, math.sqrt(dx * dx + dy * dy + dz * dz))
+        out[f] = best / (times[f + 1] - times[f])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def planted_slides(p0, t0, p1, t1, feet, planted_speed, planted_height):
+    """Floor speeds after editing of the planted feet, for :func:`choreo.editing.foot_slide`.
+
+    Joint ``feet[q]`` is planted over step ``f`` when, in ``p0 (F, J, 3)`` at times ``t0``, it
+    moves slower than ``planted_speed`` on the floor and is within ``planted_height`` of its
+    lowest; its speed over the step in ``p1`` at times ``t1`` is listed (by step, then foot)."""
+    F, nf = p0.shape[0], len(feet)
+    low = np.full(nf, np.inf)
+    for f in range(F):
+        for q in range(nf):
+            low[q] = min(low[q], p0[f, feet[q], 1])
+    out = np.empty(max(F - 1, 0) * nf)
+    n = 0
+    for f in range(F - 1):
+        dt0, dt1 = t0[f + 1] - t0[f], t1[f + 1] - t1[f]
+        for q in range(nf):
+            j = feet[q]
+            v0 = math.hypot(p0[f + 1, j, 0] - p0[f, j, 0], p0[f + 1, j, 2] - p0[f, j, 2]) / dt0
+            if v0 < planted_speed and p0[f, j, 1] <= low[q] + planted_height:
+                out[n] = math.hypot(p1[f + 1, j, 0] - p1[f, j, 0], p1[f + 1, j, 2] - p1[f, j, 2]) / dt1
+                n += 1
+    return out[:n]
 
 
 # --------------------------------------------------------------------------- interpenetration
@@ -241,6 +304,10 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
+    pos, t = np.zeros((2, 2, 3)), np.arange(2.0)
+    ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128))
+    part_speeds(pos, np.zeros(1, i64), 0, t)
+    planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
     A, B, box, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
                                      np.zeros(1, i64), np.ones(1))
     capsule_depths(A, B, box, body, A, B, box, body, np.ones(1), np.zeros(1, np.bool_))
