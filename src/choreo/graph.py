@@ -92,7 +92,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from . import cache
+from . import cache, kernels
 from .ground import Transform2D, compose, from_ground, inverse, to_ground
 from .rotations import qconj, qmul
 from .skeleton import Motion, forward_kinematics, forward_positions
@@ -1227,28 +1227,6 @@ def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hips[f], rot
 
 
-def _fade(drot: np.ndarray, w: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
-    """``qslerp(IDENTITY, drot[owner], w)``, bit for bit, for offsets ``drot (m, J, 4)``, weights
-    ``w (p,)`` in ``[0, 1]`` and ``owner (p,)`` (default: ``drot`` itself, ``p = m``): ``(p, J, 4)``,
-    with the angles worked out once per offset."""
-    dot = drot[..., 3:4]  # IDENTITY . q
-    b = np.where(dot < 0, -drot, drot)
-    dot = np.abs(dot)
-    close = dot > 0.9995
-    theta = np.arccos(np.clip(dot, -1.0, 1.0))
-    safe = np.where(close, 1.0, np.sin(theta))
-    if owner is not None:
-        theta, safe, close, b = theta[owner], safe[owner], close[owner], b[owner]
-    t = w[:, None, None]
-    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
-    wb = np.where(close, t, np.sin(t * theta) / safe)
-    q = wb * b  # wa * IDENTITY + wb * b
-    q[..., 3:4] += wa
-    # qnormalize: the scalar part is >= 0 already (b's is, and wa, wb >= 0), so no sign flip
-    n = np.sqrt(np.add.reduce(q * q, axis=-1, keepdims=True))  # = np.linalg.norm(q, axis=-1, keepdims=True)
-    return q / np.where(n > 0, n, 1.0)
-
-
 def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
            end: np.ndarray | None = None, joints: np.ndarray | None = None, keep: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1308,6 +1286,7 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
     chained = (gap < K_prev) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
     ids = np.arange(len(jpos))
     link = ids - np.maximum.accumulate(np.where(chained, 0, ids))  # 0 unchained, 1 chained to an unchained jump, ...
+    every = np.arange(drot.shape[1])
     if link.max(initial=0) > 0:
         w_gap = _fade_weights(gap, K_prev)  # what is left of the previous offset at each jump
         by_link = np.argsort(link, kind="stable")
@@ -1316,10 +1295,12 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
             x = by_link[lo:hi]
             w = w_gap[x]
             dpos[x] = (s_hips[x] + w[:, None] * dpos[x - 1]) - hips_b[x]
-            drot[x] = qmul(qmul(_fade(drot[x - 1], w), s_rot[x]), inv_b[x])
+            carried = np.ascontiguousarray(s_rot[x])
+            kernels.fade(np.ascontiguousarray(drot[x - 1]), w, np.arange(len(x)), carried, every)
+            drot[x] = qmul(carried, inv_b[x])
     w = _fade_weights(age, Kj[owner])
     hips = hips + w[:, None] * dpos[owner]
-    rot[:, sub] = qmul(_fade(drot, w, owner), rot[:, sub])
+    kernels.fade(np.ascontiguousarray(drot), w, owner, rot, every if joints is None else np.asarray(joints, np.int64))
     return f, hips, rot
 
 

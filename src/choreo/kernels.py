@@ -10,6 +10,8 @@ references.
 
 * :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
   factorization of the editor's banded systems (:class:`choreo.editing._BandFactor`).
+* :func:`forward_positions`, :func:`fade`: forward kinematics and the offset blending of
+  assembly (:mod:`choreo.skeleton`, :func:`choreo.graph._blend`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
   joint positions (edited positions, the time warp's activity, foot slide).
 * :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
@@ -112,6 +114,75 @@ def interface_solve(ab, l, iface, owner, bounds):
                     for d in range(1, min(bw, end - 1 - j) + 1):
                         y[j + d - st] -= t * l[d, j]
     return a_ii, blocks, flat
+
+
+# --------------------------------------------------------------------------- poses
+
+
+@njit(cache=True, nogil=True)
+def forward_positions(order, parents, has_child, rot, pos):
+    """:func:`choreo.skeleton.forward_positions`: world positions ``(F, J, 3)`` from local rotations
+    ``(F, J, 4)`` (``x, y, z, w``) and translations ``(F, J, 3)``, the joints in ``order``
+    (parents first, the root left out); the same products and sums as
+    :func:`choreo.rotations.qrot` and :func:`choreo.rotations.qmul`, in the same order."""
+    F, J = rot.shape[0], rot.shape[1]
+    out = np.empty((F, J, 3))
+    g = np.empty((J, 4))
+    for f in range(F):
+        for d in range(4):
+            g[0, d] = rot[f, 0, d]
+        for d in range(3):
+            out[f, 0, d] = pos[f, 0, d]
+        for j in order:
+            p = parents[j]
+            ux, uy, uz, uw = g[p, 0], g[p, 1], g[p, 2], g[p, 3]
+            vx, vy, vz = pos[f, j, 0], pos[f, j, 1], pos[f, j, 2]
+            tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+            out[f, j, 0] = out[f, p, 0] + (vx + uw * tx + (uy * tz - uz * ty))
+            out[f, j, 1] = out[f, p, 1] + (vy + uw * ty + (uz * tx - ux * tz))
+            out[f, j, 2] = out[f, p, 2] + (vz + uw * tz + (ux * ty - uy * tx))
+            if has_child[j]:
+                bx, by, bz, bw = rot[f, j, 0], rot[f, j, 1], rot[f, j, 2], rot[f, j, 3]
+                g[j, 0] = uw * bx + ux * bw + uy * bz - uz * by
+                g[j, 1] = uw * by - ux * bz + uy * bw + uz * bx
+                g[j, 2] = uw * bz + ux * by - uy * bx + uz * bw
+                g[j, 3] = uw * bw - ux * bx - uy * by - uz * bz
+    return out
+
+
+@njit(cache=True, nogil=True)
+def fade(drot, w, owner, rot, joints):
+    """Offsets faded by weights, applied: ``rot[p, joints] = qslerp(IDENTITY, drot[owner[p]], w[p])
+    * rot[p, joints]`` in place, for offsets ``drot (m, S, 4)`` (``S = len(joints)``), weights
+    ``w (p,)`` in ``[0, 1]``, ``owner (p,)`` and rotations ``rot (p, J, 4)``.  The slerp from
+    the identity to ``b`` (``drot`` on the hemisphere of the identity) is written out -- the
+    angle ``acos(b_w)``, the weights ``sin((1 - t) theta) / sin(theta)`` and ``sin(t theta) /
+    sin(theta)`` (linear within 0.0005 of the identity), a normalization -- and the product is
+    :func:`choreo.rotations.qmul`'s."""
+    S = len(joints)
+    for p in range(len(w)):
+        t, o = w[p], owner[p]
+        for s in range(S):
+            bx, by, bz, bw = drot[o, s, 0], drot[o, s, 1], drot[o, s, 2], drot[o, s, 3]
+            if bw < 0:
+                bx, by, bz, bw = -bx, -by, -bz, -bw
+            dot = bw  # IDENTITY . b
+            if dot > 0.9995:
+                wa, wb = 1.0 - t, t
+            else:
+                theta = math.acos(min(max(dot, -1.0), 1.0))
+                safe = math.sin(theta)
+                wa, wb = math.sin((1.0 - t) * theta) / safe, math.sin(t * theta) / safe
+            qx, qy, qz, qw = wb * bx, wb * by, wb * bz, wb * bw + wa
+            n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            if n > 0:
+                qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
+            j = joints[s]
+            cx, cy, cz, cw = rot[p, j, 0], rot[p, j, 1], rot[p, j, 2], rot[p, j, 3]
+            rot[p, j, 0] = qw * cx + qx * cw + qy * cz - qz * cy
+            rot[p, j, 1] = qw * cy - qx * cz + qy * cw + qz * cx
+            rot[p, j, 2] = qw * cz + qx * cy - qy * cx + qz * cw
+            rot[p, j, 3] = qw * cw - qx * cx - qy * cy - qz * cz
 
 
 # --------------------------------------------------------------------------- joint positions
@@ -304,7 +375,9 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
-    pos, t = np.zeros((2, 2, 3)), np.arange(2.0)
+    pos, t, rot = np.zeros((2, 2, 3)), np.arange(2.0), np.zeros((2, 2, 4))
+    forward_positions(np.ones(1, i64), np.zeros(2, i64), np.zeros(2, np.bool_), rot, pos)
+    fade(rot, t, np.zeros(2, i64), rot.copy(), np.arange(2))
     ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128))
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernels
 from .rotations import qmul, qrot
 
 
@@ -195,35 +196,13 @@ def forward_positions(parents: np.ndarray, rotations: np.ndarray, positions: np.
 
     Equal bit for bit to ``forward_kinematics(parents, rotations, positions)[1]``: per joint the
     same products and sums as :func:`~choreo.rotations.qrot` and :func:`~choreo.rotations.qmul`,
-    written out on component arrays ``(J, F)`` (contiguous, unlike the components of an
-    ``(F, J, 4)`` array), one tree depth at a time (:func:`depth_levels`); world rotations of
-    joints without children are not needed and not computed.
+    in one compiled loop over frames and joints (:func:`choreo.kernels.forward_positions`), the
+    joints one tree depth at a time (:func:`depth_levels`); world rotations of joints without
+    children are not needed and not computed.
     """
-    parents = np.asarray(parents)
-    F, J = rotations.shape[:2]
-    q = np.ascontiguousarray(np.moveaxis(np.asarray(rotations, dtype=float), -1, 0).swapaxes(1, 2))  # (4, J, F)
-    t = np.ascontiguousarray(np.moveaxis(np.asarray(positions, dtype=float), -1, 0).swapaxes(1, 2))  # (3, J, F)
-    grot = np.empty((4, J, F))
-    gpos = np.empty((3, J, F))
-    grot[:, 0], gpos[:, 0] = q[:, 0], t[:, 0]
-    has_child = np.zeros(J, bool)
+    parents = np.asarray(parents, np.int64)
+    has_child = np.zeros(len(parents), bool)
     has_child[parents[1:]] = True
-    for js in depth_levels(parents):
-        ps = parents[js]
-        ux, uy, uz, uw = grot[:, ps]
-        vx, vy, vz = t[:, js]
-        # qrot(u, v) = v + w t + u x t with t = 2 u x v
-        tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
-        px, py, pz = gpos[:, ps]
-        gpos[0, js] = px + (vx + uw * tx + (uy * tz - uz * ty))
-        gpos[1, js] = py + (vy + uw * ty + (uz * tx - ux * tz))
-        gpos[2, js] = pz + (vz + uw * tz + (ux * ty - uy * tx))
-        inner = has_child[js]
-        if inner.any():
-            ax, ay, az, aw = grot[:, ps[inner]]
-            bx, by, bz, bw = q[:, js[inner]]
-            grot[:, js[inner]] = (aw * bx + ax * bw + ay * bz - az * by,
-                                  aw * by - ax * bz + ay * bw + az * bx,
-                                  aw * bz + ax * by - ay * bx + az * bw,
-                                  aw * bw - ax * bx - ay * by - az * bz)
-    return gpos.transpose(2, 1, 0)
+    order = np.concatenate([np.zeros(0, np.int64)] + list(depth_levels(parents)))
+    return kernels.forward_positions(order, parents, has_child, np.ascontiguousarray(rotations, dtype=float),
+                                     np.ascontiguousarray(positions, dtype=float))
