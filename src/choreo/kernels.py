@@ -370,8 +370,16 @@ def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
     return out
 
 
+_WARM = False
+
+
 def warm_up() -> None:
-    """Compile (or load from the cache) every kernel, on tiny inputs of the types the callers pass."""
+    """Compile (or load from the cache) every kernel, on tiny inputs of the types the callers pass;
+    once per process."""
+    global _WARM
+    if _WARM:
+        return
+    _WARM = True
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernels
 from .rotations import qmul, qrot
 
 
@@ -200,7 +199,9 @@ def forward_positions(parents: np.ndarray, rotations: np.ndarray, positions: np.
     joints one tree depth at a time (:func:`depth_levels`); world rotations of joints without
     children are not needed and not computed.
     """
-    parents = np.asarray(parents, np.int64)
+    from . import kernels  # here: reading a BVH file (the CLI's start-up) needs no compiler
+
+    parents = np.array(parents, np.int64)  # a writable copy: one compiled signature for all callers
     has_child = np.zeros(len(parents), bool)
     has_child[parents[1:]] = True
     order = np.concatenate([np.zeros(0, np.int64)] + list(depth_levels(parents)))

@@ -122,6 +122,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import ground as gr
+from . import kernels
 from .annotations import BODY_PARTS, VERBS
 from .editing import EditConfig, EditResult, Interaction, Track, edit
 from .eventgraph import CycleOrder, EventGraph, PseudoNodeConfig, insert_pseudo_nodes, order_cycles
@@ -1859,6 +1860,10 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
         prepare_assembly(db)
         _contact_offsets(db)
         timing["assembly"] += time.perf_counter() - t0
+    if _usable_workers(workers, n) > 1:  # compiled loops loaded (compiled the first time) once, not per worker
+        t0 = time.perf_counter()
+        kernels.warm_up()
+        timing["kernels"] += time.perf_counter() - t0
     for i, rec in enumerate(_candidate_records(ctx, n, workers, progress)):
         node_choice[i], path[i], closure[i] = rec.node_choice, rec.path, rec.closure
         placement[i], start_time[i] = rec.placement, rec.start_time
