@@ -138,7 +138,7 @@ def test_clock_plan_resamples_exactly_like_resample_warped():
         clock, want = resample_warped(v, t, FPS)
         got_frames, idx, w = editing._clock_plan(t, FPS)
         np.testing.assert_array_equal(got_frames, np.rint(clock * FPS).astype(int))
-        A, B, _, _ = kernels.track_capsules(v, idx.astype(np.int64), w, a_idx, b_idx, np.zeros(3))
+        A, B, _ = kernels.track_capsules(v, idx.astype(np.int64), w, a_idx, b_idx, np.zeros(3))
         np.testing.assert_array_equal(A, want[:, a_idx])  # bit for bit
         np.testing.assert_array_equal(B, want[:, b_idx])
 
@@ -161,7 +161,7 @@ def test_capsule_boxes_meet_for_an_overlap_just_beyond_the_tolerance():
         assert segment_distance(p, p2, q, q2) == pytest.approx(gap, abs=1e-15)
         body1 = kernels.track_capsules(np.concatenate([[p, p2], far])[None], *one, a_idx, b_idx, grow)
         body2 = kernels.track_capsules(np.concatenate([-far, [q, q2]])[None], *one, a_idx, b_idx, grow)
-        depth = kernels.capsule_depths(*body1, *body2, rad, np.zeros(1, bool))
+        depth = kernels.capsule_depths(*body1, *body2, rad, grow, np.zeros(1, bool))
         assert depth[0] == pytest.approx(tol + 1e-12, abs=1e-14) and depth[0] > tol  # measured, not pruned
 
 

@@ -1373,7 +1373,7 @@ def find_interpenetrations(
                 sy = np.where(f < ay, 1, np.where(f > by, 2, 0))
                 same[1:] = (sx[1:] > 0) & (sy[1:] > 0) & (sx[1:] == sx[:-1]) & (sy[1:] == sy[:-1])
             si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
-            depth = kernels.capsule_depths(*(c[si] for c in caps_x), *(c[sj] for c in caps_y), rad, same)
+            depth = kernels.capsule_depths(*(c[si] for c in caps_x), *(c[sj] for c in caps_y), rad, grow, same)
             hit = np.flatnonzero(depth > tol)
             out.extend(Penetration(float(t / config.fps), nx, ny, float(d))
                        for t, d in zip(f[hit].tolist(), depth[hit].tolist()))

@@ -279,63 +279,72 @@ def _segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z
 
 @njit(cache=True, nogil=True)
 def track_capsules(pos, idx, w, a_idx, b_idx, grow):
-    """A body's capsules on every frame of its clock, and their boxes.
+    """A body's capsules on every frame of its clock, and the box around them.
 
     ``pos (F, J, 3)`` the track's joint positions; clock frame ``m`` is ``pos[idx[m]] (1 - w[m])
-    + pos[min(idx[m] + 1, F - 1)] w[m]`` (:func:`choreo.editing._resampled`); capsule ``c`` runs
-    from joint ``a_idx[c]`` to ``b_idx[c]`` and its box reaches ``grow[c]`` beyond the segment
-    (:func:`choreo.editing._capsule_growth`).  Returns the ends ``A``, ``B`` ``(M, C, 3)``, the
-    boxes ``(M, C, 6)`` and the body boxes ``(M, 6)`` (their union), boxes as
-    ``[lo x, lo y, lo z, hi x, hi y, hi z]``."""
+    + pos[min(idx[m] + 1, F - 1)] w[m]`` (:func:`choreo.editing._clock_plan`); capsule ``c``
+    runs from joint ``a_idx[c]`` to ``b_idx[c]`` and its box reaches ``grow[c]`` beyond the
+    segment (:func:`choreo.editing._capsule_growth`).  Returns the ends ``A``, ``B`` ``(M, C,
+    3)`` and the body boxes ``(M, 6)``, the union of the capsules' boxes, as ``[lo x, lo y, lo
+    z, hi x, hi y, hi z]``."""
     M, C, F = len(idx), len(a_idx), pos.shape[0]
     A = np.empty((M, C, 3))
     B = np.empty((M, C, 3))
-    box = np.empty((M, C, 6))
     body = np.empty((M, 6))
     for m in range(M):
         k0 = idx[m]
         k1 = min(k0 + 1, F - 1)
         wm = w[m]
+        vm = 1.0 - wm
         for d in range(3):
-            body[m, d] = np.inf
-            body[m, 3 + d] = -np.inf
-        for c in range(C):
-            ja, jb = a_idx[c], b_idx[c]
-            for d in range(3):
-                a = pos[k0, ja, d] * (1.0 - wm) + pos[k1, ja, d] * wm
-                b = pos[k0, jb, d] * (1.0 - wm) + pos[k1, jb, d] * wm
+            lo, hi = np.inf, -np.inf
+            for c in range(C):
+                ja, jb = a_idx[c], b_idx[c]
+                a = pos[k0, ja, d] * vm + pos[k1, ja, d] * wm
+                b = pos[k0, jb, d] * vm + pos[k1, jb, d] * wm
                 A[m, c, d] = a
                 B[m, c, d] = b
-                lo = min(a, b) - grow[c]
-                hi = max(a, b) + grow[c]
-                box[m, c, d] = lo
-                box[m, c, 3 + d] = hi
-                body[m, d] = min(body[m, d], lo)
-                body[m, 3 + d] = max(body[m, 3 + d], hi)
-    return A, B, box, body
+                lo = min(lo, min(a, b) - grow[c])
+                hi = max(hi, max(a, b) + grow[c])
+            body[m, d] = lo
+            body[m, 3 + d] = hi
+    return A, B, body
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _meet(b1, i, b2, j):
-    """Whether boxes ``b1[i]`` and ``b2[j]`` (``[lo x, lo y, lo z, hi x, hi y, hi z]``) meet
-    (touching counts)."""
-    return (b1[i, 0] <= b2[j, 3] and b2[j, 0] <= b1[i, 3] and b1[i, 1] <= b2[j, 4] and b2[j, 1] <= b1[i, 4]
-            and b1[i, 2] <= b2[j, 5] and b2[j, 2] <= b1[i, 5])
+def _capsule_meets(A, B, m, c, grow, box):
+    """Whether capsule ``c``'s box on frame ``m`` (its segment ``A[m, c]``-``B[m, c]`` grown by
+    ``grow``) meets ``box`` ``[lo x, lo y, lo z, hi x, hi y, hi z]`` (touching counts)."""
+    for d in range(3):
+        a, b = A[m, c, d], B[m, c, d]
+        if min(a, b) - grow > box[3 + d] or box[d] > max(a, b) + grow:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _capsules_meet(A1, B1, A2, B2, m, c1, c2, g1, g2):
+    """Whether the boxes of capsule ``c1`` of body 1 and ``c2`` of body 2 on frame ``m`` meet."""
+    for d in range(3):
+        a1, b1, a2, b2 = A1[m, c1, d], B1[m, c1, d], A2[m, c2, d], B2[m, c2, d]
+        if min(a1, b1) - g1 > max(a2, b2) + g2 or min(a2, b2) - g2 > max(a1, b1) + g1:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
-def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
+def capsule_depths(A1, B1, body1, A2, B2, body2, rad, grow, same):
     """The deepest overlap ``max(r_a + r_b - distance)`` of two bodies on each common frame.
 
-    Body ``k``'s frame ``m``: capsule ends ``Ak[m]``, ``Bk[m]`` ``(C, 3)`` and boxes
-    ``boxk[m]``, ``bodyk[m]`` (:func:`track_capsules`); ``rad (C,)``.  Only capsule pairs whose
+    Body ``k``'s frame ``m``: capsule ends ``Ak[m]``, ``Bk[m]`` ``(C, 3)`` and body box
+    ``bodyk[m]`` (:func:`track_capsules`); ``rad``, ``grow`` ``(C,)``.  Only capsule pairs whose
     boxes meet, each box meeting the other body's, are measured; a frame whose body boxes do
     not meet, or with no such pair, gets ``-inf``.  Pruning loses nothing above the tolerance:
     two capsules that overlap by more than ``tol`` (``distance < r_a + r_b - tol``) have meeting
     boxes -- on every axis their segments' extents are closer than the distance, which is less
-    than the sum of the two growths -- and so do either capsule's box and the other body's box.
-    ``same[m]``: frame ``m`` shows the same two poses as frame ``m - 1`` (both held), so its
-    depth is copied.  Returns ``(M,)``."""
+    than the sum of the two growths (``rad - tol / 2`` each) -- and so do either capsule's box
+    and the other body's box.  ``same[m]``: frame ``m`` shows the same two poses as frame
+    ``m - 1`` (both held), so its depth is copied.  Returns ``(M,)``."""
     M, C = A1.shape[0], A1.shape[1]
     out = np.full(M, -np.inf)
     near1 = np.empty(C, np.int64)
@@ -344,14 +353,16 @@ def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
         if same[m] and m > 0:
             out[m] = out[m - 1]
             continue
-        if not _meet(body1, m, body2, m):
+        b1, b2 = body1[m], body2[m]
+        if (b1[0] > b2[3] or b2[0] > b1[3] or b1[1] > b2[4] or b2[1] > b1[4]
+                or b1[2] > b2[5] or b2[2] > b1[5]):
             continue
         n1 = n2 = 0
         for c in range(C):  # capsules whose box meets the other body's
-            if _meet(box1[m], c, body2, m):
+            if _capsule_meets(A1, B1, m, c, grow[c], b2):
                 near1[n1] = c
                 n1 += 1
-            if _meet(box2[m], c, body1, m):
+            if _capsule_meets(A2, B2, m, c, grow[c], b1):
                 near2[n2] = c
                 n2 += 1
         best = -np.inf
@@ -359,7 +370,7 @@ def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
             c1 = near1[x]
             for y in range(n2):
                 c2 = near2[y]
-                if not _meet(box1[m], c1, box2[m], c2):
+                if not _capsules_meet(A1, B1, A2, B2, m, c1, c2, grow[c1], grow[c2]):
                     continue
                 dist = _segment_distance(A1[m, c1, 0], A1[m, c1, 1], A1[m, c1, 2],
                                          B1[m, c1, 0], B1[m, c1, 1], B1[m, c1, 2],
@@ -368,9 +379,6 @@ def capsule_depths(A1, B1, box1, body1, A2, B2, box2, body2, rad, same):
                 best = max(best, (rad[c1] + rad[c2]) - dist)
         out[m] = best
     return out
-
-
-_WARM = False
 
 
 def warm_up() -> None:
@@ -389,6 +397,6 @@ def warm_up() -> None:
     ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128))
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
-    A, B, box, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
-                                     np.zeros(1, i64), np.ones(1))
-    capsule_depths(A, B, box, body, A, B, box, body, np.ones(1), np.zeros(1, np.bool_))
+    A, B, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
+                                np.zeros(1, i64), np.ones(1))
+    capsule_depths(A, B, body, A, B, body, np.ones(1), np.ones(1), np.zeros(1, np.bool_))
