@@ -408,6 +408,7 @@ class _Layout:
 
 
 _D2 = np.array([1.0, -2.0, 1.0])  # second-difference stencil
+_NO_STEPS = np.zeros(0)  # step weights of a problem without step rows
 
 
 def _d1t(y: np.ndarray) -> np.ndarray:
@@ -739,8 +740,8 @@ class _Spatial:
         # still the root stands there (see _step_weights)
         self.sv = np.sqrt(_step_weights(layout, self.p0, times, cfg)) if cfg.velocity > 0 else None
         k = np.arange(n - 1)
+        self.V0p = np.diff(self.p0)
         if self.sv is not None:
-            self.V0p = np.diff(self.p0)
             q += _BandGram(np.column_stack([k, k + 1]), n, 2)(self.sv[:, None] * np.array([-1.0, 1.0]))
         # the parts of the Gauss-Newton band (interleaved theta, z, x) that do not depend on the
         # point: Q for z and for x; the heading Laplacians and steps; the anchors; and the
@@ -794,30 +795,20 @@ class _Spatial:
 
     # -- the joint nonlinear problem
     def residual(self, theta: np.ndarray, p: np.ndarray, jacobian: bool, gram: bool = True):
-        """Residuals of the whole spatial energy: ``(r_within, r_coupling, linearized)``.
+        """The whole spatial energy: ``(within, r_coupling, linearized)``.
 
-        ``r_within`` are the rows of single tracks (Laplacians, anchors), ``r_coupling`` the
-        interaction rows (Eq. 6 angle, Eq. 6 translation real and imaginary, Eq. 8).  With
+        ``within`` is the sum of squares of the rows of single tracks (Laplacians, anchors, steps:
+        :func:`choreo.kernels.spatial_within`, a compiled loop over the frames), ``r_coupling``
+        the interaction rows (Eq. 6 angle, Eq. 6 translation real and imaginary, Eq. 8).  With
         ``jacobian``, ``linearized`` is a :class:`_Linearized` (w.r.t. the interleaved frame
         unknowns ``(theta, z, x)``; its ``gram`` only with ``gram``), else None.
         """
         cfg, con, lay = self.cfg, self.con, self.layout
-        n, g = lay.n, lay.interior
-        dth = theta - self.theta0
-        sl, sa, san = np.sqrt(cfg.laplacian), np.sqrt(cfg.angle_weight), np.sqrt(cfg.anchor)
-        rot = np.exp(1j * dth)
-        w = rot[g] * self.L0p
-        lp = self.D2 @ p - w
-        dp = p - self.p0
-        ra, rr, ri = sl * sa * (self.D2 @ theta - self.L0t), sl * lp.real, sl * lp.imag
-        r_w = [ra, rr, ri, san * sa * dth, san * dp.real, san * dp.imag]
-        sv = self.sv
-        if sv is not None:  # step rows: heading steps, rotated position steps
-            wv = rot[:-1] * self.V0p
-            lv = np.diff(p) - wv
-            rvt, rvr, rvi = sa * sv * np.diff(dth), sv * lv.real, sv * lv.imag
-            r_w += [rvt, rvr, rvi]
-        r_w = np.concatenate(r_w)
+        n = lay.n
+        within, grad, band, h = kernels.spatial_within(
+            theta, p, self.theta0, self.p0, self.L0t, self.L0p, lay.interior,
+            self.sv if self.sv is not None else _NO_STEPS, self.V0p, float(cfg.laplacian),
+            float(cfg.angle_weight), float(cfg.anchor), jacobian, jacobian and gram, self._gram0)
         gi, gj, e = con.gi, con.gj, con.e8
         s6a = np.sqrt(cfg.eq6_angle) * self.sw
         s6p = np.sqrt(cfg.eq6_position) * self.sw
@@ -826,25 +817,11 @@ class _Spatial:
         e6p = p[gj] - p[gi] - v
         parts = [s6a * wrap_angle(theta[gj] - theta[gi] - con.t_theta), s6p * e6p.real, s6p * e6p.imag]
         if len(e):
-            u, norm, wi, wj = _eq8_distance(con, theta, dth, p)
+            u, norm, wi, wj = _eq8_distance(con, theta, theta - self.theta0, p)
             parts.append(s8 * (norm - con.d_ref))
         r_c = np.concatenate(parts)
         if not jacobian:
-            return r_w, r_c, None
-        # J_w^T r_w: the real Laplacian row of frame g is sl (D2 z)_g + sl Im(w_g) theta_g, the
-        # imaginary one sl (D2 x)_g - sl Re(w_g) theta_g (d/dtheta of -exp(i dtheta) L0p)
-        grad = np.empty(3 * n)
-        gt = sl * sa * (self.D2T @ ra) + cfg.anchor * cfg.angle_weight * dth
-        gt[g] += sl * (w.imag * rr - w.real * ri)
-        grad[0::3] = gt
-        grad[1::3] = sl * (self.D2T @ rr) + cfg.anchor * dp.real
-        grad[2::3] = sl * (self.D2T @ ri) + cfg.anchor * dp.imag
-        if sv is not None:
-            gt = sa * _d1t(sv * rvt)
-            gt[:-1] += sv * (wv.imag * rvr - wv.real * rvi)
-            grad[0::3] += gt
-            grad[1::3] += _d1t(sv * rvr)
-            grad[2::3] += _d1t(sv * rvi)
+            return within, r_c, None
         nc = len(gi)
         ic = np.arange(nc)
         rows = [ic, ic, ic + nc, ic + nc, ic + nc, ic + 2 * nc, ic + 2 * nc, ic + 2 * nc]
@@ -860,35 +837,13 @@ class _Spatial:
                      -f * u.real, -f * u.imag, -f * np.real(np.conj(u) * 1j * wj)]
         j_c = _Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(r_c))
         grad += j_c.tdot(r_c, 3 * n)
-        band = None
-        if gram:  # the constant part plus heading-with-position products of the rotated rows
-            band = self._gram0.copy()
-            wi, wr = cfg.laplacian * w.imag, cfg.laplacian * w.real
-            # Laplacian row at g: D2 (1, -2, 1) on z / x of g - 1, g, g + 1, +-Im / Re w_g on theta_g
-            band[2, 3 * g - 2] += wi  # theta_g with z_{g-1}
-            band[1, 3 * g - 1] -= wr  # ... x_{g-1}
-            band[1, 3 * g] -= 2 * wi  # ... z_g
-            band[2, 3 * g] += 2 * wr  # ... x_g
-            band[4, 3 * g] += wi  # ... z_{g+1}
-            band[5, 3 * g] -= wr  # ... x_{g+1}
-            if sv is not None:  # step row at k: (-1, 1) on z / x of k, k + 1, +-Im / Re wv_k on theta_k
-                vi, vr = sv**2 * wv.imag, sv**2 * wv.real
-                ks = slice(0, 3 * (n - 1), 3)
-                band[1, ks] -= vi
-                band[4, ks] += vi
-                band[2, ks] += vr
-                band[5, ks] -= vr
-        # rows nonlinear in theta: rotated Laplacians and Eq. 6 translation (diagonal in theta)
-        h = np.zeros(n)
-        h[g] += cfg.laplacian * np.real(np.conj(lp) * w)
-        if sv is not None:
-            h[:-1] += sv**2 * np.real(np.conj(lv) * wv)
+        # Eq. 6 translation is nonlinear in theta too (diagonal): its second-order term
         np.add.at(h, gi, s6p**2 * np.real(np.conj(e6p) * v))
-        return r_w, r_c, _Linearized(grad, band, j_c, h)
+        return within, r_c, _Linearized(grad, band if gram else None, j_c, h)
 
     def cost(self, theta: np.ndarray, p: np.ndarray) -> float:
-        r_w, r_c, _ = self.residual(theta, p, False)
-        return float(r_w @ r_w + r_c @ r_c)
+        within, r_c, _ = self.residual(theta, p, False)
+        return float(within + r_c @ r_c)
 
     def _project(self, theta: np.ndarray, p: np.ndarray, cache: dict) -> np.ndarray:
         """The best positions for headings ``theta``.
@@ -937,8 +892,8 @@ class _Spatial:
         Returns ``(theta, p, costs)`` with the energy before and after each iteration.
         """
         tol = self.cfg.gauss_newton_tolerance
-        r_w, r_c, lin = self.residual(theta, p, True)
-        costs = [float(r_w @ r_w + r_c @ r_c)]
+        within, r_c, lin = self.residual(theta, p, True)
+        costs = [float(within + r_c @ r_c)]
         solver = None
         for _ in range(iterations):
             if lin is None:  # linearized where the last step landed, once another step is due

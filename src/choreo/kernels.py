@@ -10,6 +10,8 @@ references.
 
 * :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
   factorization of the editor's banded systems (:class:`choreo.editing._BandFactor`).
+* :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
+  gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
 * :func:`forward_positions`, :func:`fade`: forward kinematics and the offset blending of
   assembly (:mod:`choreo.skeleton`, :func:`choreo.graph._blend`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
@@ -114,6 +116,88 @@ def interface_solve(ab, l, iface, owner, bounds):
                     for d in range(1, min(bw, end - 1 - j) + 1):
                         y[j + d - st] -= t * l[d, j]
     return a_ii, blocks, flat
+
+
+@njit(cache=True, nogil=True)
+def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, anchor, jacobian, gram, gram0):
+    """The rows of single tracks of the editor's spatial energy (:meth:`choreo.editing._Spatial.residual`).
+
+    Unknowns per frame: heading ``theta`` and floor position ``p = z + i x`` (``n`` frames of all
+    tracks, one after the other), ``dtheta = theta - theta0``.  Rows: Laplacians at the
+    ``interior`` frames ``g`` (``q``-th): ``sqrt(lap aw) (D2 theta - L0t)_q`` and
+    ``sqrt(lap) ((D2 p)_q - exp(i dtheta_g) L0p_q)`` (real and imaginary); anchors
+    ``sqrt(anchor aw) dtheta``, ``sqrt(anchor) (p - p0)``; with step weights ``sv (n - 1,)``
+    (empty: none) step rows ``sqrt(aw) sv_k (dtheta_{k+1} - dtheta_k)`` and
+    ``sv_k (p_{k+1} - p_k - exp(i dtheta_k) V0p_k)``.  Returns ``(cost, grad, band, h)``: the
+    rows' sum of squares; with ``jacobian`` their ``J^T r`` ``(3 n,)`` (interleaved ``theta, z,
+    x``) and the diagonal second-order term ``h (n,)`` (``sum r d^2 r / d theta^2``), else
+    empty; with ``gram`` too, the lower band ``(7, 3 n)`` of ``J^T J``: ``gram0`` (its constant
+    part) plus the heading-with-position products of the rotated rows, else empty."""
+    n, m = len(theta), len(interior)
+    sl, sa, san = math.sqrt(lap), math.sqrt(aw), math.sqrt(anchor)
+    steps = len(sv) > 0
+    cost = 0.0
+    grad = np.zeros(3 * n if jacobian else 0)
+    h = np.zeros(n if jacobian else 0)
+    band = gram0.copy() if (jacobian and gram) else np.zeros((7, 0))
+    for q in range(m):  # Laplacian rows
+        g = interior[q]
+        w = complex(math.cos(theta[g] - theta0[g]), math.sin(theta[g] - theta0[g])) * L0p[q]
+        lp = ((p[g - 1] - 2.0 * p[g]) + p[g + 1]) - w
+        ra = sl * sa * (((theta[g - 1] - 2.0 * theta[g]) + theta[g + 1]) - L0t[q])
+        rr, ri = sl * lp.real, sl * lp.imag
+        cost += ra * ra + rr * rr + ri * ri
+        if jacobian:
+            for d, c in ((-1, 1.0), (0, -2.0), (1, 1.0)):
+                f = g + d
+                grad[3 * f] += sl * sa * (c * ra)
+                grad[3 * f + 1] += sl * (c * rr)
+                grad[3 * f + 2] += sl * (c * ri)
+            grad[3 * g] += sl * (w.imag * rr - w.real * ri)
+            h[g] += lap * (lp.real * w.real + lp.imag * w.imag)
+            if gram:
+                wi, wr = lap * w.imag, lap * w.real
+                # Laplacian row at g: (1, -2, 1) on z / x of g - 1, g, g + 1, +-Im / Re w_g on theta_g
+                band[2, 3 * g - 2] += wi  # theta_g with z_{g-1}
+                band[1, 3 * g - 1] -= wr  # ... x_{g-1}
+                band[1, 3 * g] -= 2 * wi  # ... z_g
+                band[2, 3 * g] += 2 * wr  # ... x_g
+                band[4, 3 * g] += wi  # ... z_{g+1}
+                band[5, 3 * g] -= wr  # ... x_{g+1}
+    for f in range(n):  # anchors
+        dth = theta[f] - theta0[f]
+        dz, dx = p[f].real - p0[f].real, p[f].imag - p0[f].imag
+        a0, a1, a2 = san * sa * dth, san * dz, san * dx
+        cost += a0 * a0 + a1 * a1 + a2 * a2
+        if jacobian:
+            grad[3 * f] += anchor * aw * dth
+            grad[3 * f + 1] += anchor * dz
+            grad[3 * f + 2] += anchor * dx
+    if steps:
+        for k in range(n - 1):  # step rows
+            s = sv[k]
+            dk = theta[k] - theta0[k]
+            wv = complex(math.cos(dk), math.sin(dk)) * V0p[k]
+            lv = (p[k + 1] - p[k]) - wv
+            rvt = sa * s * ((theta[k + 1] - theta0[k + 1]) - dk)
+            rvr, rvi = s * lv.real, s * lv.imag
+            cost += rvt * rvt + rvr * rvr + rvi * rvi
+            if jacobian:
+                grad[3 * k] -= sa * (s * rvt)
+                grad[3 * k + 3] += sa * (s * rvt)
+                grad[3 * k] += s * (wv.imag * rvr - wv.real * rvi)
+                grad[3 * k + 1] -= s * rvr
+                grad[3 * k + 4] += s * rvr
+                grad[3 * k + 2] -= s * rvi
+                grad[3 * k + 5] += s * rvi
+                h[k] += s * s * (lv.real * wv.real + lv.imag * wv.imag)
+                if gram:  # step row at k: (-1, 1) on z / x of k, k + 1, +-Im / Re wv_k on theta_k
+                    vi, vr = s * s * wv.imag, s * s * wv.real
+                    band[1, 3 * k] -= vi
+                    band[4, 3 * k] += vi
+                    band[2, 3 * k] += vr
+                    band[5, 3 * k] -= vr
+    return cost, grad, band, h
 
 
 # --------------------------------------------------------------------------- poses
@@ -391,6 +475,10 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
+    th, c = np.zeros(3), np.zeros(3, np.complex128)
+    for jac, gram in ((False, False), (True, False), (True, True)):
+        spatial_within(th, c, th, c, th[:1], c[:1], np.ones(1, i64), np.ones(2), c[:2], 1.0, 1.0, 1.0, jac, gram,
+                       np.zeros((7, 9)))
     pos, t, rot = np.zeros((2, 2, 3)), np.arange(2.0), np.zeros((2, 2, 4))
     forward_positions(np.ones(1, i64), np.zeros(2, i64), np.zeros(2, np.bool_), rot, pos)
     fade(rot, t, np.zeros(2, i64), rot.copy(), np.arange(2))
