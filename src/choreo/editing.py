@@ -110,11 +110,9 @@ how much planted feet slide after editing (:func:`foot_slide`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.linalg.lapack import dpbtrf, dpbtrs, dpotrf, dpotrs, dtbtrs
 
 from . import kernels
@@ -380,17 +378,21 @@ class _Layout:
         #: frames of each interior frame's second difference, ``(m, 3)``
         self.stencil = self.interior[:, None] + np.arange(-1, 2)
 
-    @cached_property
-    def d2(self) -> sp.csr_matrix:
-        """Second difference at interior frames, ``(m, n)``."""
-        m = len(self.interior)
-        vals = np.tile(_D2, m)
-        return sp.csr_matrix((vals, (np.repeat(np.arange(m), 3), self.stencil.ravel())), shape=(m, self.n))
+    def d2(self, x: np.ndarray) -> np.ndarray:
+        """Second differences ``(m,)`` of ``x (n,)`` at the interior frames (real or complex): the
+        sums of a sparse ``(m, n)`` matrix product, in its order."""
+        g = self.interior
+        return (x[g - 1] + -2.0 * x[g]) + x[g + 1]
 
-    @cached_property
-    def d2t(self) -> sp.csr_matrix:
-        """``d2`` transposed (for products with interior-frame vectors)."""
-        return self.d2.T.tocsr()
+    def d2t(self, y: np.ndarray) -> np.ndarray:
+        """``D2^T y`` ``(n,)`` for ``y (m,)`` at the interior frames (interior frames are distinct,
+        so each scatter adds once per frame; the terms in the order a sparse product sums them)."""
+        g = self.interior
+        out = np.zeros(self.n, dtype=np.result_type(y, float))
+        out[g + 1] += y
+        out[g] += -2.0 * y
+        out[g - 1] += y
+        return out
 
     def segments(self, dof: int = 1, interleaved: bool = True) -> list[tuple[int, int]]:
         """Each track's range of unknowns when every frame has ``dof`` of them: ``dof``
@@ -428,23 +430,17 @@ class _BandGram:
     ``cols (rows, q)``: the columns of each row's ``q`` entries (they may repeat: entries of a
     row in one column add); every row must span at most ``u`` columns.  :meth:`__call__` takes
     the values ``(rows, q)`` and returns ``G``'s band ``(u + 1, n)`` in LAPACK lower storage
-    (``ab[d, c] = G[c + d, c]``).  Where the products land is worked out once.
+    (``ab[d, c] = G[c + d, c]``), summed row by row in a compiled loop (:func:`choreo.kernels.band_gram`).
     """
 
     def __init__(self, cols: np.ndarray, n: int, u: int) -> None:
-        a, b = np.triu_indices(cols.shape[1])
-        ca, cb = cols[:, a], cols[:, b]
-        d = np.abs(ca - cb)
-        if d.max(initial=0) > u:
-            raise ValueError(f"_BandGram: a row spans {int(d.max())} columns, more than the band {u}")
-        self.a, self.b, self.n, self.u = a, b, n, u
-        self.index = (d * n + np.minimum(ca, cb)).ravel()
-        self.factor = np.where((a != b) & (d == 0), 2.0, 1.0)  # two products of one row on one diagonal entry
+        self.cols, self.n, self.u = np.ascontiguousarray(cols, dtype=np.int64), int(n), int(u)
 
     def __call__(self, vals: np.ndarray) -> np.ndarray:
-        w = (vals[:, self.a] * vals[:, self.b] * self.factor).ravel()
-        out = np.bincount(self.index, weights=w, minlength=(self.u + 1) * self.n)
-        return out.astype(float, copy=False).reshape(self.u + 1, self.n)  # (bincount of nothing is int)
+        out, widest = kernels.band_gram(self.cols, np.ascontiguousarray(vals, dtype=float), self.n, self.u)
+        if widest > self.u:
+            raise ValueError(f"_BandGram: a row spans {widest} columns, more than the band {self.u}")
+        return out
 
 
 class _Rows(NamedTuple):
@@ -725,9 +721,8 @@ class _Spatial:
         n, m = layout.n, len(layout.interior)
         self.theta0 = np.concatenate([np.unwrap(g) for g in layout.split(ground[:, 2])])
         self.p0 = ground[:, 1] + 1j * ground[:, 0]
-        self.D2, self.D2T = layout.d2, layout.d2t
-        self.L0t = self.D2 @ self.theta0
-        self.L0p = self.D2 @ self.p0
+        self.L0t = layout.d2(self.theta0)
+        self.L0p = layout.d2(self.p0)
         self.sw = np.sqrt(con.weight)
         # interleaved (theta, z, x) unknowns -> stacked (z..., x...) of the positions-only problem
         self._to_p = np.stack([np.full(n, -1), np.arange(n), n + np.arange(n)], -1).ravel()
@@ -783,7 +778,7 @@ class _Spatial:
         if self._p_solver is None:
             self._p_solver = _Banded(self.q, c, self.layout.segments())
         rot = np.exp(1j * (theta - self.theta0)) - 1.0
-        lap = cfg.laplacian * (self.D2T @ (rot[self.layout.interior] * self.L0p))
+        lap = cfg.laplacian * self.layout.d2t(rot[self.layout.interior] * self.L0p)
         if self.sv is not None:
             lap += _d1t(self.sv**2 * rot[:-1] * self.V0p)
         target = np.exp(1j * theta[con.gi]) * con.t_p
@@ -940,8 +935,8 @@ class _Spatial:
 
     def energy_per_track(self, theta: np.ndarray, p: np.ndarray) -> np.ndarray:
         g = self.layout.interior
-        lp = self.D2 @ p - np.exp(1j * (theta - self.theta0)[g]) * self.L0p
-        lt = self.D2 @ theta - self.L0t
+        lp = self.layout.d2(p) - np.exp(1j * (theta - self.theta0)[g]) * self.L0p
+        lt = self.layout.d2(theta) - self.L0t
         e = np.abs(lp) ** 2 + self.cfg.angle_weight * lt**2
         return self.layout.per_track_sum(e) / self.layout.sizes
 
@@ -1112,7 +1107,7 @@ class _Temporal:
 
     def energy_per_track(self, t: np.ndarray) -> np.ndarray:
         lay = self.layout
-        e = (lay.d2 @ (t - self.t0)) ** 2
+        e = lay.d2(t - self.t0) ** 2
         return lay.per_track_sum(e) / lay.sizes
 
 

@@ -8,8 +8,9 @@ replaces, in the same order and precision (numba compiles without fast-math: no 
 no fused multiply-adds), so results are the same bits; the tests compare them with plain numpy
 references.
 
-* :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
-  factorization of the editor's banded systems (:class:`choreo.editing._BandFactor`).
+* :func:`band_gram`, :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
+  factorization of the editor's banded systems (:class:`choreo.editing._BandGram`,
+  :class:`choreo.editing._BandFactor`).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
   gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
 * :func:`forward_positions`, :func:`fade`: forward kinematics and the offset blending of
@@ -34,6 +35,31 @@ import numpy as np
 from numba import njit
 
 # --------------------------------------------------------------------------- banded solves
+
+
+@njit(cache=True, nogil=True)
+def band_gram(cols, vals, n, u):
+    """The lower band ``(u + 1, n)`` of ``R^T R`` for rows ``R`` whose entries ``vals (rows, q)``
+    lie in columns ``cols (rows, q)`` (entries of a row in one column add), for
+    :class:`choreo.editing._BandGram`: per row, the products of its entries ``a <= b`` in order,
+    each on ``G[max, min]`` (twice on the diagonal for two entries in one column).  Returns
+    ``(band, widest)``: ``widest`` is the widest span of a row's columns; the band is only
+    valid when it is at most ``u``."""
+    out = np.zeros((u + 1, n))
+    widest = 0
+    R, q = cols.shape
+    for r in range(R):
+        for a in range(q):
+            ca, va = cols[r, a], vals[r, a]
+            for b in range(a, q):
+                cb = cols[r, b]
+                d = abs(ca - cb)
+                if d > u:
+                    widest = max(widest, d)
+                    continue
+                f = 2.0 if (a != b and d == 0) else 1.0
+                out[d, min(ca, cb)] += va * vals[r, b] * f
+    return out, widest
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -475,6 +501,7 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
+    band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     th, c = np.zeros(3), np.zeros(3, np.complex128)
     for jac, gram in ((False, False), (True, False), (True, True)):
         spatial_within(th, c, th, c, th[:1], c[:1], np.ones(1, i64), np.ones(2), c[:2], 1.0, 1.0, 1.0, jac, gram,
