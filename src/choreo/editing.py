@@ -516,6 +516,19 @@ class _BandFactor:
             wtw[c0:c1, c0:c1] = w.T @ w
         self.base = a_ii - wtw
 
+    def twice(self, n: int) -> _BandFactor:
+        """The factor of ``A`` twice, block-diagonally (``2 n`` unknowns, this one's ``n``), with the
+        interface in both copies: its pieces are this one's, repeated (LAPACK's factorization of a
+        block-diagonal band is the blocks' own, bit for bit)."""
+        out = object.__new__(_BandFactor)
+        k = len(self.iface)
+        out.iface = np.concatenate([self.iface, n + self.iface])
+        out.l = np.hstack([self.l, self.l])
+        out.blocks = self.blocks + [(st + n, b + n, c0 + k, c1 + k, w) for st, b, c0, c1, w in self.blocks]
+        out.base = np.zeros((2 * k, 2 * k))
+        out.base[:k, :k] = out.base[k:, k:] = self.base
+        return out
+
 
 class _Banded:
     """Solves ``(A + U^T U) x = b`` for a banded SPD ``A`` and a few sparse coupling rows ``U``.
@@ -775,7 +788,7 @@ class _Spatial:
         cfg, con = self.cfg, self.con
         s = np.sqrt(cfg.eq6_position) * self.sw
         c = _Rows.pairs(con.gi, con.gj, s)
-        if self._p_solver is None:
+        if self._p_solver is None:  # its interface: the interaction frames
             self._p_solver = _Banded(self.q, c, self.layout.segments())
         rot = np.exp(1j * (theta - self.theta0)) - 1.0
         lap = cfg.laplacian * self.layout.d2t(rot[self.layout.interior] * self.L0p)
@@ -857,10 +870,10 @@ class _Spatial:
         if not np.any(grad):
             return p
         if "solver" not in cache:
-            if self._pp_factor is None:  # the interaction frames' z and x, whatever the rows' values
-                g = np.unique(np.concatenate([self.con.gi, self.con.gj]))
-                self._pp_factor = _BandFactor(np.hstack([self.q, self.q]), np.concatenate([g, n + g]),
-                                              self.layout.segments(2, interleaved=False))
+            if self._pp_factor is None:  # Q for z and for x, the interaction frames' z and x as interface:
+                if self._p_solver is None:  # step 2's factor, twice
+                    self.positions(self.theta0)
+                self._pp_factor = self._p_solver.f.twice(n)
             cache["solver"] = _Banded(None, lin.j_c.remap(self._to_p), factor=self._pp_factor)
         d = cache["solver"].solve(-grad)
         return p + d[:n] + 1j * d[n:]
