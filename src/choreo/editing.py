@@ -511,7 +511,7 @@ class _BandFactor:
         a_ii, blocks, flat = kernels.interface_solve(ab, np.ascontiguousarray(self.l), iface, owner, bounds)
         wtw = np.zeros((k, k))
         for st, b, c0, c1, off in blocks.tolist():
-            w = flat[off:off + (b - st) * (c1 - c0)].reshape(c1 - c0, b - st).T  # stored column by column
+            w = flat[off:off + (b - st) * (c1 - c0)].reshape(b - st, c1 - c0)  # stored row by row
             self.blocks.append((st, b, c0, c1, w))
             wtw[c0:c1, c0:c1] = w.T @ w
         self.base = a_ii - wtw

@@ -98,8 +98,9 @@ def interface_solve(ab, l, iface, owner, bounds):
     columns are nonzero from the first of them (less the band) to the segment's end, and column
     ``c`` from ``iface[c] - bw`` on, where its forward substitution starts.  Returns ``(a_ii
     (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0, c1,
-    offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored column by column
-    at ``flat[offset:]``."""
+    offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored row by row at
+    ``flat[offset:]``; the forward substitution runs on all of a block's columns at once (a
+    column's rows before its band stay zeros)."""
     bw, k = ab.shape[0] - 1, len(iface)
     a_ii = np.zeros((k, k))
     for c in range(k):
@@ -125,22 +126,22 @@ def interface_solve(ab, l, iface, owner, bounds):
     flat = np.zeros(size)
     for q in range(n_seg):
         st, end, c0, c1, off = blocks[q]
-        rows = end - st
-        for c in range(c0, c1):
+        nc = c1 - c0
+        y = flat[off:off + (end - st) * nc].reshape(end - st, nc)  # rows st:end, row-major
+        for c in range(c0, c1):  # A_RI's columns: A[i, g] on the rows i near g that are off the interface
             g = iface[c]
-            y = flat[off + (c - c0) * rows:off + (c - c0 + 1) * rows]
-            first = max(st, g - bw)
-            for i in range(first, min(end, g + bw + 1)):  # A_RI's column: A[i, g] on rows off the interface
-                y[i - st] = _band_at(ab, i, g)
+            for i in range(max(st, g - bw), min(end, g + bw + 1)):
+                y[i - st, c - c0] = _band_at(ab, i, g)
             for c2 in range(max(c0, c - bw), min(c1, c + bw + 1)):
-                y[iface[c2] - st] = 0.0
-            for j in range(first, end):  # forward substitution L y = A_RI[:, c], column by column
-                t = y[j - st]
-                if t != 0.0:
-                    t /= l[0, j]
-                    y[j - st] = t
-                    for d in range(1, min(bw, end - 1 - j) + 1):
-                        y[j + d - st] -= t * l[d, j]
+                y[iface[c2] - st, c - c0] = 0.0
+        for j in range(end - st):  # forward substitution L y = A_RI, all the block's columns at once
+            inv = l[0, st + j]
+            for c in range(nc):
+                y[j, c] /= inv
+            for d in range(1, min(bw, end - st - 1 - j) + 1):
+                ld = l[d, st + j]
+                for c in range(nc):
+                    y[j + d, c] -= y[j, c] * ld
     return a_ii, blocks, flat
 
 
