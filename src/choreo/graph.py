@@ -1055,13 +1055,11 @@ def assemble_positions(db, sequences: Sequence[np.ndarray], blend_frames: int = 
     pos[:, 0] = np.concatenate([hips, root_ex])
     fk = forward_positions(db.skeleton.parents, np.concatenate([rot, rot_ex]), pos)
     table_xz, table_y = _position_table(db)
-    xz, y = table_xz[frames], table_y[frames]
-    xz[f] = fk[:len(f), :, 2] + 1j * fk[:len(f), :, 0]
-    y[f] = fk[:len(f), :, 1]
+    blended = np.full(len(frames), -1, np.int64)
+    blended[f] = np.arange(len(f))
     t = from_ground(ground)
-    world = t.r[:, None] * xz + t.p[:, None]
-    out = np.empty(xz.shape + (3,))
-    out[..., 0], out[..., 1], out[..., 2] = world.imag, y, world.real
+    out = kernels.place_poses(table_xz, table_y, frames, blended, fk, np.ascontiguousarray(t.r, dtype=complex),
+                              np.ascontiguousarray(t.p, dtype=complex))
     out[ex] = fk[len(f):]
     return [(out[s:s + n], ground[s:s + n]) for s, n in zip(starts, lengths)]
 

@@ -13,8 +13,8 @@ references.
   :class:`choreo.editing._BandFactor`).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
   gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
-* :func:`forward_positions`, :func:`fade`: forward kinematics and the offset blending of
-  assembly (:mod:`choreo.skeleton`, :func:`choreo.graph._blend`).
+* :func:`forward_positions`, :func:`fade`, :func:`place_poses`: forward kinematics, the offset
+  blending and the world positions of assembly (:mod:`choreo.skeleton`, :mod:`choreo.graph`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
   joint positions (edited positions, the time warp's activity, foot slide).
 * :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
@@ -296,6 +296,30 @@ def fade(drot, w, owner, rot, joints):
             rot[p, j, 3] = qw * cw - qx * cx - qy * cy - qz * cz
 
 
+@njit(cache=True, nogil=True)
+def place_poses(table_xz, table_y, frames, blended, fk, r, p):
+    """World joint positions ``(n, J, 3)`` of assembled frames, for :func:`choreo.graph.assemble_positions`.
+
+    Frame ``i``'s pose in its own ground frame is the database frame ``frames[i]``'s (floor
+    positions ``table_xz`` complex ``z + i x`` and heights ``table_y``, ``(N, J)``), or where
+    ``blended[i] >= 0`` row ``blended[i]`` of ``fk (m, J, 3)``; it is carried to the world by
+    the ground transform ``(r[i], p[i])``: ``r c + p`` on the floor."""
+    n, J = len(frames), table_xz.shape[1]
+    out = np.empty((n, J, 3))
+    for i in range(n):
+        b, f, ri, pi = blended[i], frames[i], r[i], p[i]
+        for j in range(J):
+            if b >= 0:
+                c, h = complex(fk[b, j, 2], fk[b, j, 0]), fk[b, j, 1]
+            else:
+                c, h = table_xz[f, j], table_y[f, j]
+            w = ri * c + pi
+            out[i, j, 0] = w.imag
+            out[i, j, 1] = h
+            out[i, j, 2] = w.real
+    return out
+
+
 # --------------------------------------------------------------------------- joint positions
 
 
@@ -492,6 +516,9 @@ def capsule_depths(A1, B1, body1, A2, B2, body2, rad, grow, same):
     return out
 
 
+_WARM = False
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel, on tiny inputs of the types the callers pass;
     once per process."""
@@ -510,6 +537,11 @@ def warm_up() -> None:
     pos, t, rot = np.zeros((2, 2, 3)), np.arange(2.0), np.zeros((2, 2, 4))
     forward_positions(np.ones(1, i64), np.zeros(2, i64), np.zeros(2, np.bool_), rot, pos)
     fade(rot, t, np.zeros(2, i64), rot.copy(), np.arange(2))
+    table_xz, table_y = np.zeros((2, 2), np.complex128), np.zeros((2, 2))
+    table_xz.setflags(write=False)  # as choreo.graph's per-database tables are
+    table_y.setflags(write=False)
+    place_poses(table_xz, table_y, np.zeros(2, i64), np.zeros(2, i64), pos, np.ones(2, np.complex128),
+                np.zeros(2, np.complex128))
     ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128))
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
