@@ -8,6 +8,9 @@ replaces, in the same order and precision (numba compiles without fast-math: no 
 no fused multiply-adds), so results are the same bits; the tests compare them with plain numpy
 references.
 
+* :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step for
+  all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay in numpy, whose
+  complex products (fused multiply-adds where the CPU has them) the sampler's tests compare.
 * :func:`band_gram`, :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
   factorization of the editor's banded systems (:class:`choreo.editing._BandGram`,
   :class:`choreo.editing._BandFactor`).
@@ -33,6 +36,61 @@ import math
 
 import numpy as np
 from numba import njit
+
+# --------------------------------------------------------------------------- motion selection
+
+#: Record layouts of the sampler's gather tables, 16 or 32 bytes each: numpy's ``take`` has tight
+#: copy loops for those item sizes (a 24-byte row goes through a generic copy per item and, on
+#: tables larger than the caches, overlaps several times fewer memory reads).
+XFORM = np.dtype({"names": ["r", "p", "t"], "formats": [np.complex64, np.complex64, np.float32],
+                  "offsets": [0, 8, 16], "itemsize": 32})  # a transform and a time (complex64, float32)
+ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entry, number of entries
+#: A CSR entry ``(k_x, k_y)`` of one walk step: the candidate ``k`` (= ``k_y``), the number ``cnt``
+#: of the step's edge's paths between the two candidates' clips and the first of them, ``clo``, in
+#: the edge's :class:`choreo.synthesis._EdgeRows`, and the node row ``(r, p, t)`` of ``k``
+#: (:func:`choreo.synthesis._node_rows`).  Counts are floats: ``u * cnt`` is then one multiply, as exact as by the integer (which numpy
+#: converts to float64 first).
+ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("t", np.float32),
+                  ("r", np.complex64), ("p", np.complex64)])
+#: A clip pair of an edge: first path in the transition table, number of paths, first row in the
+#: edge's :class:`choreo.synthesis._EdgeRows`.
+PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
+
+
+@njit(cache=True, nogil=True)
+def draw_entries(kx, rows, entries, u_node, u_edge, edge_rows, nd, g, idx, j):
+    """The draws of one walk step of motion selection (:func:`choreo.synthesis._sample_cycle`)
+    onto a node still to choose, for every sample ``n``: the entry ``idx[n] = lo + trunc(u_node[n]
+    * cnt)`` of the sample's row ``rows[kx[n]]`` (a CSR row of the step's constraint), its record
+    ``nd[n] = entries[idx[n]]``; with ``edge_rows`` (non-empty: the edge's path is free too) the
+    path offset ``j[n] = trunc(u_edge[n] * nd[n].cnt)`` and row ``g[n] = edge_rows[nd[n].clo +
+    j[n]]``.  Indices are clipped as numpy's ``take(..., mode="clip")`` clips them.  Gathers in
+    separate passes (a pass issues many independent reads: the tables are larger than the caches).
+    No arithmetic but the products ``u * cnt``, so the same numbers as numpy's."""
+    nr, ne, ng, N = len(rows), len(entries), len(edge_rows), len(kx)
+    for n in range(N):
+        row = rows[min(max(kx[n], 0), nr - 1)]
+        idx[n] = min(max(np.int64(u_node[n] * row.cnt) + row.lo, 0), ne - 1)
+    for n in range(N):
+        nd[n] = entries[idx[n]]
+    if ng:
+        for n in range(N):
+            j[n] = np.int64(u_edge[n] * np.float64(nd[n].cnt))
+        for n in range(N):
+            g[n] = edge_rows[min(max(np.int64(nd[n].clo) + j[n], 0), ng - 1)]
+
+
+@njit(cache=True, nogil=True)
+def draw_paths(pairs, u, edge_rows, g, j):
+    """A free edge's path between known candidates, for every sample ``n``: ``j[n] = trunc(u[n] *
+    pairs[n].cnt)`` past the clip pair's first, row ``g[n] = edge_rows[pairs[n].clo + j[n]]``
+    (clipped, as numpy's ``take`` clips)."""
+    ng = len(edge_rows)
+    for n in range(len(pairs)):
+        j[n] = np.int64(u[n] * pairs[n].cnt)
+    for n in range(len(pairs)):
+        g[n] = edge_rows[min(max(pairs[n].clo + j[n], 0), ng - 1)]
+
 
 # --------------------------------------------------------------------------- banded solves
 
@@ -529,6 +587,12 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
+    N = 2
+    nd, g, idx = np.empty(N, ENTRY), np.empty(N, XFORM), np.empty(N, i64)
+    for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
+        draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(N), np.zeros(N), edge, nd, g,
+                     idx, idx.copy())
+    draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), g, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     th, c = np.zeros(3), np.zeros(3, np.complex128)
     for jac, gram in ((False, False), (True, False), (True, True)):

@@ -875,22 +875,10 @@ def _cycle_tables(cascade: Cascade, ci: int) -> tuple[tuple, list[tuple]]:
     return out
 
 
-#: Record layouts of the sampler's gather tables, 16 or 32 bytes each: numpy's ``take`` has tight
-#: copy loops for those item sizes (a 24-byte row goes through a generic copy per item and, on
-#: tables larger than the caches, overlaps several times fewer memory reads).
-_XFORM = np.dtype({"names": ["r", "p", "t"], "formats": [np.complex64, np.complex64, np.float32],
-                   "offsets": [0, 8, 16], "itemsize": 32})  # a transform and a time (complex64, float32)
-_ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entry, number of entries
-#: A CSR entry ``(k_x, k_y)`` of one walk step: the candidate ``k`` (= ``k_y``), the number ``cnt``
-#: of the step's edge's paths between the two candidates' clips and the first of them, ``clo``, in
-#: the edge's :class:`_EdgeRows`, and the node row ``(r, p, t)`` of ``k`` (:func:`_node_rows`).
-#: Counts are floats: ``u * cnt`` is then one multiply, as exact as by the integer (which numpy
-#: converts to float64 first).
-_ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("t", np.float32),
-                   ("r", np.complex64), ("p", np.complex64)])
-#: A clip pair of an edge: first path in the transition table, number of paths, first row in the
-#: edge's :class:`_EdgeRows`.
-_PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
+#: The sampler's record layouts (:mod:`choreo.kernels`, whose loops read them).
+_XFORM, _ROW, _ENTRY, _PAIR = kernels.XFORM, kernels.ROW, kernels.ENTRY, kernels.PAIR
+_NO_ROWS = np.zeros(0, _XFORM)  # the edge rows of a step whose edge is decided
+_NO_U = np.zeros(0)
 
 
 class _EdgeRows(NamedTuple):
@@ -1072,10 +1060,6 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     else:
         Rr, Rp, Rt = (np.full(N, f[ks], f.dtype) for f in first)
     tmp = np.empty(N, np.complex64)
-
-    def floor(u, cnt) -> np.ndarray:  # (u * cnt).astype(int64) in one pass: the same truncation
-        return np.multiply(u, cnt, out=np.empty(N, np.int64), casting="unsafe")
-
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
         free_e = e in free_edges
@@ -1085,32 +1069,34 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             if len(entries) == 0:
                 raise _Failed(ci)
             # rows of alive candidates are never empty (arc consistency), so every draw is valid
-            if rows is None:
-                idx = floor(next(u), len(entries))
-            else:
-                r = take(rows, k[x], mode="clip")
-                idx = floor(next(u), r["cnt"])
-                idx += r["lo"]
-            nd = take(entries, idx, mode="clip")
-            k[y] = nd["k"]
+            kx = k[x]
+            if rows is None:  # x decided: its one row
+                rows, kx = np.zeros(1, _ROW), np.zeros(N, np.int64)
+                rows["cnt"] = len(entries)
+            u_node = next(u)
+            nd, idx = np.empty(N, _ENTRY), np.empty(N, np.int64)
             if free_e:
-                j = floor(next(u), nd["cnt"])
+                G, j = np.empty(N, _XFORM), np.empty(N, np.int64)
+                kernels.draw_entries(kx, rows, entries, u_node, next(u), _edge_rows(cascade, e, st.forward).rows,
+                                     nd, G, idx, j)
                 chosen_p[e] = (lo, idx, j)
-                G = take(_edge_rows(cascade, e, st.forward).rows, nd["clo"] + j, mode="clip")
+            else:
+                kernels.draw_entries(kx, rows, entries, u_node, _NO_U, _NO_ROWS, nd, _NO_ROWS, idx, idx)
+            k[y] = nd["k"]
         else:
             if y not in k:
                 k[y] = int(choice[y])
             nd = take(node_rows[i], k[y])
             if free_e:
-                er = _edge_rows(cascade, e, st.forward)
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
                 pr = _pairs_of(cascade, e, st.forward, ka, kb)
-                # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
-                j = floor(next(u), pr["cnt"])
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
+                # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
+                G, j = np.empty(N, _XFORM), np.empty(N, np.int64)
+                kernels.draw_paths(pr if pr.ndim else np.repeat(pr.reshape(1), N), next(u),
+                                   _edge_rows(cascade, e, st.forward).rows, G, j)
                 chosen_p[e] = (pr["lo"], None, j)
-                G = take(er.rows, pr["clo"] + j, mode="clip")
         if G is None:  # a decided edge: its one path
             P = cascade.path_rows(np.array([int(path[e])]), st.forward)[0]
             Gr, Gp, Gt = P[0], P[1], P[2].real
