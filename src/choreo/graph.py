@@ -1225,6 +1225,11 @@ def _local_poses(db, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hips[f], rot
 
 
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`~choreo.rotations.qmul` of two arrays of one shape ``(m, S, 4)``, compiled (the same bits)."""
+    return kernels.qmul(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float))
+
+
 def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
            end: np.ndarray | None = None, joints: np.ndarray | None = None, keep: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1274,11 +1279,12 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
         o = np.flatnonzero(~inside)
         h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[ta[o]]))
         s_hips[o] = 2 * s_hips[o] - h1
-        s_rot[o] = qmul(s_rot[o], qmul(qconj(r1[:, sub]), s_rot[o]))
+        so = np.ascontiguousarray(s_rot[o])
+        s_rot[o] = _qmul(so, _qmul(qconj(r1[:, sub]), so))
     hips_b, rot_b = _local_poses(db, frames[jpos])  # the pose each jump lands on
     inv_b = qconj(rot_b[:, sub])
     dpos = s_hips - hips_b
-    drot = qmul(s_rot, inv_b)
+    drot = _qmul(s_rot, inv_b)
     gap = np.diff(jpos, prepend=-K)
     K_prev = np.append(K, Kj[:-1])
     chained = (gap < K_prev) & (np.append(-1, end[:-1]) == end)  # the previous jump's offset is still fading
@@ -1295,7 +1301,7 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
             dpos[x] = (s_hips[x] + w[:, None] * dpos[x - 1]) - hips_b[x]
             carried = np.ascontiguousarray(s_rot[x])
             kernels.fade(np.ascontiguousarray(drot[x - 1]), w, np.arange(len(x)), carried, every)
-            drot[x] = qmul(carried, inv_b[x])
+            drot[x] = _qmul(carried, inv_b[x])
     w = _fade_weights(age, Kj[owner])
     hips = hips + w[:, None] * dpos[owner]
     kernels.fade(np.ascontiguousarray(drot), w, owner, rot, every if joints is None else np.asarray(joints, np.int64))

@@ -16,7 +16,7 @@ references.
   :class:`choreo.editing._BandFactor`).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
   gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
-* :func:`forward_positions`, :func:`fade`, :func:`place_poses`: forward kinematics, the offset
+* :func:`forward_positions`, :func:`qmul`, :func:`fade`, :func:`place_poses`: forward kinematics, the offset
   blending and the world positions of assembly (:mod:`choreo.skeleton`, :mod:`choreo.graph`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
   joint positions (edited positions, the time warp's activity, foot slide).
@@ -320,6 +320,22 @@ def forward_positions(order, parents, has_child, rot, pos):
 
 
 @njit(cache=True, nogil=True)
+def qmul(a, b):
+    """:func:`choreo.rotations.qmul` of two quaternion arrays of one shape ``(m, S, 4)``, the same
+    products and sums (so the same bits)."""
+    out = np.empty_like(a)
+    for i in range(a.shape[0]):
+        for s in range(a.shape[1]):
+            ax, ay, az, aw = a[i, s, 0], a[i, s, 1], a[i, s, 2], a[i, s, 3]
+            bx, by, bz, bw = b[i, s, 0], b[i, s, 1], b[i, s, 2], b[i, s, 3]
+            out[i, s, 0] = aw * bx + ax * bw + ay * bz - az * by
+            out[i, s, 1] = aw * by - ax * bz + ay * bw + az * bx
+            out[i, s, 2] = aw * bz + ax * by - ay * bx + az * bw
+            out[i, s, 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
+
+
+@njit(cache=True, nogil=True)
 def fade(drot, w, owner, rot, joints):
     """Offsets faded by weights, applied: ``rot[p, joints] = qslerp(IDENTITY, drot[owner[p]], w[p])
     * rot[p, joints]`` in place, for offsets ``drot (m, S, 4)`` (``S = len(joints)``), weights
@@ -601,6 +617,7 @@ def warm_up() -> None:
     pos, t, rot = np.zeros((2, 2, 3)), np.arange(2.0), np.zeros((2, 2, 4))
     forward_positions(np.ones(1, i64), np.zeros(2, i64), np.zeros(2, np.bool_), rot, pos)
     fade(rot, t, np.zeros(2, i64), rot.copy(), np.arange(2))
+    qmul(rot, rot)
     table_xz, table_y = np.zeros((2, 2), np.complex128), np.zeros((2, 2))
     table_xz.setflags(write=False)  # as choreo.graph's per-database tables are
     table_y.setflags(write=False)

@@ -1643,7 +1643,14 @@ def track_closure(cascade: Cascade, node_choice: np.ndarray, plans: Sequence[_Ch
             frames[(c, n)] = off
     out = np.zeros((len(cascade.order.cycles), 4))
 
+    seen: dict[tuple[int, int], tuple[Transform2D, float]] = {}
+
     def implied(c: int, n: int) -> tuple[Transform2D, float]:
+        if (c, n) not in seen:  # a node is on several steps and cycles
+            seen[(c, n)] = implied_at(c, n)
+        return seen[(c, n)]
+
+    def implied_at(c: int, n: int) -> tuple[Transform2D, float]:
         nd = cascade.nodes[n]
         k, q = int(node_choice[n]), nd.position(c)
         f = int(nd.ref[k, q])
