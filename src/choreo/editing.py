@@ -1032,16 +1032,7 @@ class _Temporal:
         k = len(first)
         # Z^T M Z from M's band: entry (c + e, c) joins groups (group[c + e], group[c]), at most
         # e apart; within one group it lands on the diagonal twice (both triangles)
-        mb = self._band
-        ab = np.zeros((3, k))
-        ab[0] = np.bincount(group, weights=mb[0], minlength=k)
-        for e in (1, 2):
-            gc = group[:-e]
-            dg = group[e:] - gc
-            w = mb[e, :-e]
-            ab[0] += np.bincount(gc, weights=np.where(dg == 0, 2.0 * w, 0.0), minlength=k)
-            for f in range(1, e + 1):
-                ab[f] += np.bincount(gc, weights=np.where(dg == f, w, 0.0), minlength=k)
+        ab = kernels.group_band(self._band, group, k)
         bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
         solver = _Banded(ab, self.c.remap(group), list(zip(bounds[:-1], bounds[1:])))  # C Z
         rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)

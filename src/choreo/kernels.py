@@ -11,7 +11,7 @@ references.
 * :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step for
   all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay in numpy, whose
   complex products (fused multiply-adds where the CPU has them) the sampler's tests compare.
-* :func:`band_gram`, :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
+* :func:`band_gram`, :func:`group_band`, :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
   factorization of the editor's banded systems (:class:`choreo.editing._BandGram`,
   :class:`choreo.editing._BandFactor`).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
@@ -118,6 +118,41 @@ def band_gram(cols, vals, n, u):
                 f = 2.0 if (a != b and d == 0) else 1.0
                 out[d, min(ca, cb)] += va * vals[r, b] * f
     return out, widest
+
+
+@njit(cache=True, nogil=True)
+def group_band(mb, group, k):
+    """``Z^T M Z`` for a symmetric band ``mb (3, n)`` (lower storage) and frames joined into ``k``
+    groups of consecutive frames (``group (n,)`` nondecreasing, at most one apart), for the time
+    warp's reduced problems (:meth:`choreo.editing._Temporal._eqp`): entry ``(c + e, c)`` joins
+    groups ``group[c + e]`` and ``group[c]``, at most ``e`` apart; within one group it lands on
+    the diagonal twice.  Summed in the order of numpy's bincounts per diagonal (same bits)."""
+    n = mb.shape[1]
+    d0, d1, d2 = np.zeros(k), np.zeros(k), np.zeros(k)  # the diagonal's sums from mb[0], mb[1], mb[2]
+    o11, o12, o22 = np.zeros(k), np.zeros(k), np.zeros(k)  # off-diagonal f from mb[e]
+    for c in range(n):
+        d0[group[c]] += mb[0, c]
+    for c in range(n - 1):
+        gc = group[c]
+        if group[c + 1] == gc:
+            d1[gc] += 2.0 * mb[1, c]
+        else:
+            o11[gc] += mb[1, c]
+    for c in range(n - 2):
+        gc = group[c]
+        dg = group[c + 2] - gc
+        if dg == 0:
+            d2[gc] += 2.0 * mb[2, c]
+        elif dg == 1:
+            o12[gc] += mb[2, c]
+        else:
+            o22[gc] += mb[2, c]
+    ab = np.empty((3, k))
+    for g in range(k):
+        ab[0, g] = (d0[g] + d1[g]) + d2[g]
+        ab[1, g] = o11[g] + o12[g]
+        ab[2, g] = o22[g]
+    return ab
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -610,6 +645,7 @@ def warm_up() -> None:
                      idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), g, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
+    group_band(np.ones((3, 3)), np.zeros(3, i64), 1)
     th, c = np.zeros(3), np.zeros(3, np.complex128)
     for jac, gram in ((False, False), (True, False), (True, True)):
         spatial_within(th, c, th, c, th[:1], c[:1], np.ones(1, i64), np.ones(2), c[:2], 1.0, 1.0, 1.0, jac, gram,
