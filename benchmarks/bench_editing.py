@@ -2,7 +2,7 @@
 
 This machine's speed drifts by 10-40 % within an hour, so timing two versions in separate runs
 compares the machine as much as the code.  Here the baseline's ``choreo.editing`` (and what it
-imports) is taken from ``--against REV`` with ``git archive``, imported under another package
+imports) is taken from ``--against REV`` (``_baseline.py``), imported under another package
 name beside the working tree's, and both edit the same real candidates (inputs captured from
 ``choreo.synthesis.generate`` of an example) in alternating rounds; the best round of each is
 the figure (the least disturbed), every round is printed.  Each version runs with its own
@@ -14,31 +14,16 @@ default ``EditConfig``, so a baseline without newer rows is timed doing less.
 from __future__ import annotations
 
 import argparse
-import importlib
-import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _baseline import baseline_module  # noqa: E402
 from _machine import describe  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def baseline_editing(rev: str, into: Path):
-    """``choreo.editing`` of commit ``rev`` as the module ``choreo_base.editing`` (its package
-    extracted into ``into``); its imports inside the package are relative, so it runs on its own."""
-    archive = into / "src.tar"
-    with archive.open("wb") as f:
-        subprocess.run(["git", "-C", str(REPO), "archive", "--format=tar", rev, "src/choreo"], stdout=f, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(into, filter="data")
-    (into / "src" / "choreo").rename(into / "choreo_base")
-    sys.path.insert(0, str(into))
-    return importlib.import_module("choreo_base.editing")
 
 
 def capture_edits(example: str, n: int, seed: int):
@@ -81,7 +66,7 @@ def main() -> int:
     print(describe())
     calls = capture_edits(args.example, args.n, args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        base = baseline_editing(args.against, Path(tmp))
+        base = baseline_module(args.against, Path(tmp), "editing")
         versions = [(f"baseline {args.against}", base), ("working tree", current)]
         inputs = {}
         for name, mod in versions:

@@ -11,6 +11,13 @@ energies are second differences of edited root trajectories per frame (m², s²)
 scale differs from the paper's; the trend across sample counts is what compares.
 
     .venv/bin/python benchmarks/bench_synthesis.py [--n 1000] [--table4-n 200] [--samples 1,100,1000,10000,100000] [--workers 2]
+
+``--against REV`` instead times whole candidates (selection, assembly, editing, metrics) of the
+working tree against commit ``REV``'s package in one process, one worker, alternating rounds of
+``--ab-n`` candidates (``_baseline.py``): this machine's speed drifts too much between runs for
+separate runs to compare code.
+
+    .venv/bin/python benchmarks/bench_synthesis.py --against REV [--ab-n 60] [--rounds 3] [--example three_people]
 """
 
 from __future__ import annotations
@@ -23,12 +30,51 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _baseline import baseline_module  # noqa: E402
 from _machine import describe  # noqa: E402
 
 PAPER_TABLE3 = {"cycle_ordering": 0.014, "pruning": 0.255, "motion_selection": 252.907, "motion_editing": 78.376}
 PAPER_TABLE4 = {1: (0.69220, 0.01923, 0.38662, 0.00499), 100: (0.22817, 0.00295, 0.05972, 0.00075),
                 1000: (0.11445, 0.00092, 0.02875, 0.00032), 10000: (0.06182, 0.00038, 0.00802, 0.00008),
                 100000: (0.03002, 0.00020, 0.00592, 0.00005)}
+
+
+def against(rev: str, n: int, rounds: int, example: str) -> int:
+    """Whole candidates of the working tree and of ``rev``, alternating, one worker, one BLAS thread."""
+    import tempfile
+
+    from threadpoolctl import threadpool_limits
+
+    print(describe())
+    with tempfile.TemporaryDirectory() as tmp:
+        sides = {}
+        for label, load in ((f"baseline {rev}", lambda m: baseline_module(rev, Path(tmp), m)),
+                            ("working tree", lambda m: __import__(f"choreo.{m}", fromlist=["_"]))):
+            config, database, preprocess, spec, synthesis = (load(m) for m in
+                                                             ("config", "database", "preprocess", "spec", "synthesis"))
+            db, _ = database.load_or_build(config.data_path(), config.cache_path())
+            pre = preprocess.load_or_build(db, config.cache_path())
+            path = Path(__file__).resolve().parents[1] / "examples" / f"{example}.yaml"
+            scene = spec.load_scene(path, spec.Vocabulary.from_database(db))
+            sides[label] = (synthesis, scene, db, pre)
+        times: dict[str, list[float]] = {k: [] for k in sides}
+        stages: dict[str, list[dict[str, float]]] = {k: [] for k in sides}
+        with threadpool_limits(1):  # as generate's workers run
+            for synthesis, scene, db, pre in sides.values():  # warm-up (and compiled loops loaded)
+                synthesis.generate(scene, db, pre.graph, pre.paths, n=3, seed=1, workers=1)
+            for r in range(rounds):
+                for label, (synthesis, scene, db, pre) in sides.items():
+                    t = time.perf_counter()
+                    out = synthesis.generate(scene, db, pre.graph, pre.paths, n=n, seed=100 + r, workers=1)
+                    times[label].append(1000 * (time.perf_counter() - t) / n)
+                    stages[label].append({k: 1000 * v / n for k, v in out.timing.items()})
+    print(f"\nwhole candidates, {example}, {n} per round, {rounds} interleaved rounds, one worker, ms per candidate")
+    for label, ts in times.items():
+        best = int(np.argmin(ts))
+        parts = ", ".join(f"{k} {stages[label][best].get(k, 0.0):.1f}"
+                          for k in ("motion_selection", "assembly", "motion_editing", "pruning"))
+        print(f"  {label:24s} best {min(ts):6.1f} ({parts})   rounds: {' '.join(f'{x:.1f}' for x in ts)}")
+    return 0
 
 
 def main() -> int:
@@ -40,7 +86,13 @@ def main() -> int:
     ap.add_argument("--skip-table3", action="store_true")
     ap.add_argument("--workers", type=int, default=2, help="processes for generation (baseline: 1 worker, same run)")
     ap.add_argument("--baseline-n", type=int, default=200, help="candidates of the 1-worker baseline")
+    ap.add_argument("--against", metavar="REV", help="time whole candidates against this commit instead (see above)")
+    ap.add_argument("--ab-n", type=int, default=60, help="candidates per round with --against")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds with --against")
+    ap.add_argument("--example", default="three_people", help="example with --against")
     args = ap.parse_args()
+    if args.against:
+        return against(args.against, args.ab_n, args.rounds, args.example)
 
     from choreo import config
     from choreo.database import load_or_build
