@@ -1974,7 +1974,9 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
         return
     import multiprocessing
 
-    size = max(1, min(25, -(-n // (4 * w))))
+    # blocks of a few candidates (each a few tens of ms): the last ones leave a worker idle for at
+    # most one block, and a block's records reach the parent (and the progress bar) together
+    size = max(1, min(8, -(-n // (4 * w))))
     blocks = [(a, min(n, a + size)) for a in range(0, n, size)]
     _WORKER_CONTEXT = ctx
     try:
