@@ -58,38 +58,46 @@ PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_",
 
 
 @njit(cache=True, nogil=True)
-def draw_entries(kx, rows, entries, u_node, u_edge, edge_rows, nd, g, idx, j):
+def draw_entries(kx, rows, entries, u_node, u_edge, edge_rows, k, nd_r, nd_p, nd_t, g_r, g_p, g_t, idx, j):
     """The draws of one walk step of motion selection (:func:`choreo.synthesis._sample_cycle`)
     onto a node still to choose, for every sample ``n``: the entry ``idx[n] = lo + trunc(u_node[n]
-    * cnt)`` of the sample's row ``rows[kx[n]]`` (a CSR row of the step's constraint), its record
-    ``nd[n] = entries[idx[n]]``; with ``edge_rows`` (non-empty: the edge's path is free too) the
-    path offset ``j[n] = trunc(u_edge[n] * nd[n].cnt)`` and row ``g[n] = edge_rows[nd[n].clo +
-    j[n]]``.  Indices are clipped as numpy's ``take(..., mode="clip")`` clips them.  Gathers in
-    separate passes (a pass issues many independent reads: the tables are larger than the caches).
-    No arithmetic but the products ``u * cnt``, so the same numbers as numpy's."""
+    * cnt)`` of the sample's row ``rows[kx[n]]`` (a CSR row of the step's constraint), its
+    candidate ``k[n]`` and node transform ``nd_*[n]``; with ``edge_rows`` (non-empty: the edge's
+    path is free too) the path offset ``j[n] = trunc(u_edge[n] * cnt)`` and the path's transform
+    ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's ``take(..., mode="clip")``
+    clips them; the outputs are plain arrays, so that numpy composes them at full speed.  Gathers
+    in separate passes (a pass issues many independent reads: the tables are larger than the
+    caches).  No arithmetic but the products ``u * cnt``, so the same numbers as numpy's."""
     nr, ne, ng, N = len(rows), len(entries), len(edge_rows), len(kx)
     for n in range(N):
         row = rows[min(max(kx[n], 0), nr - 1)]
         idx[n] = min(max(np.int64(u_node[n] * row.cnt) + row.lo, 0), ne - 1)
+    at = np.empty(N if ng else 0, np.int64)  # the edge row of each sample
     for n in range(N):
-        nd[n] = entries[idx[n]]
-    if ng:
-        for n in range(N):
-            j[n] = np.int64(u_edge[n] * np.float64(nd[n].cnt))
-        for n in range(N):
-            g[n] = edge_rows[min(max(np.int64(nd[n].clo) + j[n], 0), ng - 1)]
+        e = entries[idx[n]]
+        k[n] = e.k
+        nd_r[n], nd_p[n], nd_t[n] = e.r, e.p, e.t
+        if ng:
+            j[n] = np.int64(u_edge[n] * np.float64(e.cnt))
+            at[n] = min(max(np.int64(e.clo) + j[n], 0), ng - 1)
+    for n in range(len(at)):
+        g = edge_rows[at[n]]
+        g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
 
 
 @njit(cache=True, nogil=True)
-def draw_paths(pairs, u, edge_rows, g, j):
+def draw_paths(pairs, u, edge_rows, g_r, g_p, g_t, j):
     """A free edge's path between known candidates, for every sample ``n``: ``j[n] = trunc(u[n] *
-    pairs[n].cnt)`` past the clip pair's first, row ``g[n] = edge_rows[pairs[n].clo + j[n]]``
-    (clipped, as numpy's ``take`` clips)."""
+    pairs[n].cnt)`` past the clip pair's first, the transform ``g_*[n]`` of row ``clo + j[n]``
+    of ``edge_rows`` (clipped, as numpy's ``take`` clips)."""
     ng = len(edge_rows)
+    at = np.empty(len(pairs), np.int64)
     for n in range(len(pairs)):
         j[n] = np.int64(u[n] * pairs[n].cnt)
+        at[n] = min(max(pairs[n].clo + j[n], 0), ng - 1)
     for n in range(len(pairs)):
-        g[n] = edge_rows[min(max(pairs[n].clo + j[n], 0), ng - 1)]
+        g = edge_rows[at[n]]
+        g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
 
 
 # --------------------------------------------------------------------------- banded solves
@@ -639,11 +647,11 @@ def warm_up() -> None:
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
     N = 2
-    nd, g, idx = np.empty(N, ENTRY), np.empty(N, XFORM), np.empty(N, i64)
+    idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
     for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
-        draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(N), np.zeros(N), edge, nd, g,
-                     idx, idx.copy())
-    draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), g, idx)
+        draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(N), np.zeros(N), edge,
+                     idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
+    draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     group_band(np.ones((3, 3)), np.zeros(3, i64), 1)
     th, c = np.zeros(3), np.zeros(3, np.complex128)

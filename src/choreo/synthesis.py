@@ -1074,40 +1074,42 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 rows, kx = np.zeros(1, _ROW), np.zeros(N, np.int64)
                 rows["cnt"] = len(entries)
             u_node = next(u)
-            nd, idx = np.empty(N, _ENTRY), np.empty(N, np.int64)
+            ky, idx = np.empty(N, np.int64), np.empty(N, np.int64)
+            nd = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32))
             if free_e:
-                G, j = np.empty(N, _XFORM), np.empty(N, np.int64)
+                G, j = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)), \
+                    np.empty(N, np.int64)
                 kernels.draw_entries(kx, rows, entries, u_node, next(u), _edge_rows(cascade, e, st.forward).rows,
-                                     nd, G, idx, j)
+                                     ky, *nd, *G, idx, j)
                 chosen_p[e] = (lo, idx, j)
             else:
-                kernels.draw_entries(kx, rows, entries, u_node, _NO_U, _NO_ROWS, nd, _NO_ROWS, idx, idx)
-            k[y] = nd["k"]
+                kernels.draw_entries(kx, rows, entries, u_node, _NO_U, _NO_ROWS, ky, *nd, *nd, idx, idx)
+            k[y] = ky
         else:
             if y not in k:
                 k[y] = int(choice[y])
-            nd = take(node_rows[i], k[y])
+            rec = take(node_rows[i], k[y])
+            nd = (rec["r"], rec["p"], rec["t"])
             if free_e:
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
                 pr = _pairs_of(cascade, e, st.forward, ka, kb)
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
-                G, j = np.empty(N, _XFORM), np.empty(N, np.int64)
+                G, j = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)), \
+                    np.empty(N, np.int64)
                 kernels.draw_paths(pr if pr.ndim else np.repeat(pr.reshape(1), N), next(u),
-                                   _edge_rows(cascade, e, st.forward).rows, G, j)
+                                   _edge_rows(cascade, e, st.forward).rows, *G, j)
                 chosen_p[e] = (pr["lo"], None, j)
         if G is None:  # a decided edge: its one path
             P = cascade.path_rows(np.array([int(path[e])]), st.forward)[0]
-            Gr, Gp, Gt = P[0], P[1], P[2].real
-        else:
-            Gr, Gp, Gt = G["r"], G["p"], G["t"]
-        Rp += np.multiply(Rr, Gp, out=tmp)
-        Rr *= Gr
-        Rt += Gt
-        Rp += np.multiply(Rr, nd["p"], out=tmp)
-        Rr *= nd["r"]
-        Rt += nd["t"]
+            G = P[0], P[1], P[2].real
+        Rp += np.multiply(Rr, G[1], out=tmp)
+        Rr *= G[0]
+        Rt += G[2]
+        Rp += np.multiply(Rr, nd[1], out=tmp)
+        Rr *= nd[0]
+        Rt += nd[2]
     xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
