@@ -516,6 +516,14 @@ class _BandFactor:
             wtw[c0:c1, c0:c1] = w.T @ w
         self.base = a_ii - wtw
 
+    def scaled(self, a: float) -> _BandFactor:
+        """The factor of ``a A`` (``a > 0``): ``sqrt(a) L``, ``sqrt(a) W`` and ``a`` times the base."""
+        out = object.__new__(_BandFactor)
+        r = float(np.sqrt(a))
+        out.iface, out.l, out.base = self.iface, r * self.l, a * self.base
+        out.blocks = [(st, b, c0, c1, r * w) for st, b, c0, c1, w in self.blocks]
+        return out
+
     def twice(self, n: int) -> _BandFactor:
         """The factor of ``A`` twice, block-diagonally (``2 n`` unknowns, this one's ``n``), with the
         interface in both copies: its pieces are this one's, repeated (LAPACK's factorization of a
@@ -767,6 +775,7 @@ class _Spatial:
             g0 += _BandGram(np.column_stack([3 * k, 3 * k + 3]), 3 * n, 6)(sa * self.sv[:, None] * np.array([-1.0, 1.0]))
             g0[0, 3 * k] += self.sv**2 * np.abs(self.V0p) ** 2
         self._gram0 = g0
+        self._qf: _BandFactor | None = None
         self._p_solver: _Banded | None = None
         self._pp_factor: _BandFactor | None = None  # positions-only Gauss-Newton (see _project)
 
@@ -779,8 +788,16 @@ class _Spatial:
         s = np.sqrt(cfg.eq6_angle) * self.sw
         c = _Rows.pairs(con.gi, con.gj, s)
         err = wrap_angle(self.theta0[con.gj] - self.theta0[con.gi] - con.t_theta)
-        solver = _Banded(cfg.angle_weight * self.q, c, self.layout.segments())
+        solver = _Banded(None, c, factor=self._q_factor().scaled(cfg.angle_weight))
         return self.theta0 + solver.solve(c.tdot(-s * err, self.layout.n))
+
+    def _q_factor(self) -> _BandFactor:
+        """``Q``'s band factor with the interaction frames as interface: steps 1 and 2 and the
+        positions-only Gauss-Newton steps (:meth:`_project`) all solve with it (scaled, twice)."""
+        if self._qf is None:
+            g = np.unique(np.concatenate([self.con.gi, self.con.gj]))
+            self._qf = _BandFactor(self.q, g, self.layout.segments())
+        return self._qf
 
     def positions(self, theta: np.ndarray) -> np.ndarray:
         """Step 2: the best positions for headings ``theta`` without Eq. 8 rows (linear; the
@@ -788,8 +805,8 @@ class _Spatial:
         cfg, con = self.cfg, self.con
         s = np.sqrt(cfg.eq6_position) * self.sw
         c = _Rows.pairs(con.gi, con.gj, s)
-        if self._p_solver is None:  # its interface: the interaction frames
-            self._p_solver = _Banded(self.q, c, self.layout.segments())
+        if self._p_solver is None:
+            self._p_solver = _Banded(None, c, factor=self._q_factor())
         rot = np.exp(1j * (theta - self.theta0)) - 1.0
         lap = cfg.laplacian * self.layout.d2t(rot[self.layout.interior] * self.L0p)
         if self.sv is not None:
@@ -870,10 +887,8 @@ class _Spatial:
         if not np.any(grad):
             return p
         if "solver" not in cache:
-            if self._pp_factor is None:  # Q for z and for x, the interaction frames' z and x as interface:
-                if self._p_solver is None:  # step 2's factor, twice
-                    self.positions(self.theta0)
-                self._pp_factor = self._p_solver.f.twice(n)
+            if self._pp_factor is None:  # Q for z and for x, the interaction frames' z and x as interface
+                self._pp_factor = self._q_factor().twice(n)
             cache["solver"] = _Banded(None, lin.j_c.remap(self._to_p), factor=self._pp_factor)
         d = cache["solver"].solve(-grad)
         return p + d[:n] + 1j * d[n:]
