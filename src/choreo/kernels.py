@@ -384,24 +384,33 @@ def fade(drot, w, owner, rot, joints):
     * rot[p, joints]`` in place, for offsets ``drot (m, S, 4)`` (``S = len(joints)``), weights
     ``w (p,)`` in ``[0, 1]``, ``owner (p,)`` and rotations ``rot (p, J, 4)``.  The slerp from
     the identity to ``b`` (``drot`` on the hemisphere of the identity) is written out -- the
-    angle ``acos(b_w)``, the weights ``sin((1 - t) theta) / sin(theta)`` and ``sin(t theta) /
-    sin(theta)`` (linear within 0.0005 of the identity), a normalization -- and the product is
-    :func:`choreo.rotations.qmul`'s."""
-    S = len(joints)
+    angle ``acos(b_w)`` (once per offset), the weights ``sin((1 - t) theta) / sin(theta)`` and
+    ``sin(t theta) / sin(theta)`` (linear within 0.0005 of the identity), a normalization -- and
+    the product is :func:`choreo.rotations.qmul`'s."""
+    m, S = drot.shape[0], len(joints)
+    b = np.empty((m, S, 4))
+    theta = np.empty((m, S))
+    safe = np.empty((m, S))
+    for o in range(m):
+        for s in range(S):
+            sign = -1.0 if drot[o, s, 3] < 0 else 1.0
+            for d in range(4):
+                b[o, s, d] = sign * drot[o, s, d]
+            dot = b[o, s, 3]  # IDENTITY . b
+            if dot > 0.9995:
+                theta[o, s] = -1.0  # close to the identity: linear weights
+            else:
+                theta[o, s] = math.acos(min(max(dot, -1.0), 1.0))
+                safe[o, s] = math.sin(theta[o, s])
     for p in range(len(w)):
         t, o = w[p], owner[p]
         for s in range(S):
-            bx, by, bz, bw = drot[o, s, 0], drot[o, s, 1], drot[o, s, 2], drot[o, s, 3]
-            if bw < 0:
-                bx, by, bz, bw = -bx, -by, -bz, -bw
-            dot = bw  # IDENTITY . b
-            if dot > 0.9995:
+            th = theta[o, s]
+            if th < 0:
                 wa, wb = 1.0 - t, t
             else:
-                theta = math.acos(min(max(dot, -1.0), 1.0))
-                safe = math.sin(theta)
-                wa, wb = math.sin((1.0 - t) * theta) / safe, math.sin(t * theta) / safe
-            qx, qy, qz, qw = wb * bx, wb * by, wb * bz, wb * bw + wa
+                wa, wb = math.sin((1.0 - t) * th) / safe[o, s], math.sin(t * th) / safe[o, s]
+            qx, qy, qz, qw = wb * b[o, s, 0], wb * b[o, s, 1], wb * b[o, s, 2], wb * b[o, s, 3] + wa
             n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
             if n > 0:
                 qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
