@@ -1644,31 +1644,28 @@ def track_closure(cascade: Cascade, node_choice: np.ndarray, plans: Sequence[_Ch
         for n, off, _ in plan.spans:
             frames[(c, n)] = off
     out = np.zeros((len(cascade.order.cycles), 4))
-
-    seen: dict[tuple[int, int], tuple[Transform2D, float]] = {}
-
-    def implied(c: int, n: int) -> tuple[Transform2D, float]:
-        if (c, n) not in seen:  # a node is on several steps and cycles
-            seen[(c, n)] = implied_at(c, n)
-        return seen[(c, n)]
-
-    def implied_at(c: int, n: int) -> tuple[Transform2D, float]:
+    # every (character, node) a walk visits, implied all at once
+    keys = sorted({(st.character, n) for cyc in cascade.order.cycles for st in cyc.walk.steps
+                   for n in (st.node_from, st.node_to)})
+    at = {key: i for i, key in enumerate(keys)}
+    g, rr, rp, t = np.zeros((len(keys), 3)), np.ones(len(keys), complex), np.zeros(len(keys), complex), np.zeros(len(keys))
+    for i, (c, n) in enumerate(keys):
         nd = cascade.nodes[n]
         k, q = int(node_choice[n]), nd.position(c)
         f = int(nd.ref[k, q])
-        G = gr.from_ground(np.asarray(grounds[c][frames[(c, n)] + f], float))
-        N = gr.compose(G, gr.inverse(Transform2D(nd.R.r[k, q], nd.R.p[k, q])))
-        return N, float(times[c][frames[(c, n)] + f] - nd.s[k, q] - f / cascade.fps)
-
+        g[i] = grounds[c][frames[(c, n)] + f]
+        rr[i], rp[i] = nd.R.r[k, q], nd.R.p[k, q]
+        t[i] = float(times[c][frames[(c, n)] + f] - nd.s[k, q] - f / cascade.fps)
+    N = gr.compose(gr.from_ground(g), gr.inverse(Transform2D(rr, rp)))
+    Nr, Np, t = N.r.tolist(), N.p.tolist(), t.tolist()
     for ci, cyc in enumerate(cascade.order.cycles):
-        R = gr.identity()
-        dt = 0.0
+        r, p, dt = 1.0 + 0j, 0j, 0.0
         for st in cyc.walk.steps:
-            Nx, tx = implied(st.character, st.node_from)
-            Ny, ty = implied(st.character, st.node_to)
-            R = gr.compose(R, gr.relative(Nx, Ny))
-            dt += ty - tx
-        r, p = complex(R.r), complex(R.p)
+            x, y = at[(st.character, st.node_from)], at[(st.character, st.node_to)]
+            xc = Nr[x].conjugate()  # N_x^-1 o N_y, composed onto the walk so far
+            sr, sp = xc * Nr[y], xc * (Np[y] - Np[x])
+            p, r = p + r * sp, r * sr
+            dt += t[y] - t[x]
         out[ci] = [float(_score(config, r, p, dt)), abs(p), abs(np.angle(r)), abs(dt)]
     return out
 
