@@ -1,32 +1,37 @@
 """Compiled loops (numba) for the per-candidate hot spots of scene synthesis.
 
-A candidate of the three-person example is assembled, sampled and edited in a few tens of
-milliseconds; at that size most of numpy's time goes to the calls themselves (a gather, a
-multiply, a comparison, each on its own pass over arrays of a few thousand entries).  The loops
-here fuse such chains into one pass.  Each does exactly the arithmetic of the numpy code it
-replaces, in the same order and precision (numba compiles without fast-math: no reassociation,
-no fused multiply-adds), so results are the same bits; the tests compare them with plain numpy
-references.
+A candidate of the three-person example is sampled, assembled and edited in about 20 ms; at
+that size most of numpy's time goes to the calls themselves (a gather, a multiply, a comparison,
+each its own pass over arrays of a few thousand entries, with temporaries).  The loops here fuse
+such chains.  numba compiles them without fast-math (no reassociation, no fused multiply-adds),
+so where a loop keeps the order of its numpy original it gives the same bits: forward
+kinematics, quaternion products, band Gram matrices, the time warp's reduced bands, activity,
+foot slide, the selection draws and the interpenetration depths (tests compare them with plain
+numpy references).  Two kinds differ in rounding only: complex products (numpy's vectorized
+complex multiply uses fused multiply-adds on CPUs that have them; edited and world positions
+move by <= 1e-15 m) and loops that sum in another order (the editor's single-track rows and the
+interface solves; edits agree with the all-numpy editor to 1e-10 m).
 
-* :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step for
-  all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay in numpy, whose
-  complex products (fused multiply-adds where the CPU has them) the sampler's tests compare.
-* :func:`band_gram`, :func:`group_band`, :func:`clear_interface`, :func:`interface_solve`: the interface part of the block Cholesky
-  factorization of the editor's banded systems (:class:`choreo.editing._BandGram`,
-  :class:`choreo.editing._BandFactor`).
+* :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step
+  for all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay numpy, so the
+  sampler's choices stay those of its plain numpy reference, bit for bit.
+* :func:`band_gram`, :func:`group_band`, :func:`clear_interface`, :func:`interface_solve`: band
+  Gram matrices and the interface part of the block Cholesky factorization of the editor's
+  banded systems (:class:`choreo.editing._BandGram`, :class:`choreo.editing._BandFactor`).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
   gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
-* :func:`forward_positions`, :func:`qmul`, :func:`fade`, :func:`place_poses`: forward kinematics, the offset
-  blending and the world positions of assembly (:mod:`choreo.skeleton`, :mod:`choreo.graph`).
-* :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over
-  joint positions (edited positions, the time warp's activity, foot slide).
-* :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules
-  on its clock and one pair of bodies over their common clock frames
+* :func:`forward_positions`, :func:`qmul`, :func:`fade`, :func:`place_poses`: forward kinematics,
+  the offset blending and the world positions of assembly (:mod:`choreo.skeleton`,
+  :mod:`choreo.graph`).
+* :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over joint
+  positions (edited positions, the time warp's activity, foot slide).
+* :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules on
+  its clock and one pair of bodies over their common clock frames
   (:func:`choreo.editing.find_interpenetrations`).
 
 Compiled code is cached on disk next to this file (``cache=True``; numba falls back to a user
 cache folder where that is not writable), so only the first run after an install compiles
-(a few seconds); :func:`warm_up` compiles everything up front, as
+(about 7 s here); :func:`warm_up` compiles or loads everything up front, as
 :func:`choreo.synthesis.generate` does before it forks workers.
 """
 
@@ -48,8 +53,8 @@ ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entr
 #: A CSR entry ``(k_x, k_y)`` of one walk step: the candidate ``k`` (= ``k_y``), the number ``cnt``
 #: of the step's edge's paths between the two candidates' clips and the first of them, ``clo``, in
 #: the edge's :class:`choreo.synthesis._EdgeRows`, and the node row ``(r, p, t)`` of ``k``
-#: (:func:`choreo.synthesis._node_rows`).  Counts are floats: ``u * cnt`` is then one multiply, as exact as by the integer (which numpy
-#: converts to float64 first).
+#: (:func:`choreo.synthesis._node_rows`).  Counts are floats: ``u * cnt`` is then one multiply,
+#: as exact as by the integer (which numpy converts to float64 first).
 ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("t", np.float32),
                   ("r", np.complex64), ("p", np.complex64)])
 #: A clip pair of an edge: first path in the transition table, number of paths, first row in the

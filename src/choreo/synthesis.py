@@ -1648,7 +1648,8 @@ def track_closure(cascade: Cascade, node_choice: np.ndarray, plans: Sequence[_Ch
     keys = sorted({(st.character, n) for cyc in cascade.order.cycles for st in cyc.walk.steps
                    for n in (st.node_from, st.node_to)})
     at = {key: i for i, key in enumerate(keys)}
-    g, rr, rp, t = np.zeros((len(keys), 3)), np.ones(len(keys), complex), np.zeros(len(keys), complex), np.zeros(len(keys))
+    m = len(keys)
+    g, rr, rp, t = np.zeros((m, 3)), np.ones(m, complex), np.zeros(m, complex), np.zeros(m)
     for i, (c, n) in enumerate(keys):
         nd = cascade.nodes[n]
         k, q = int(node_choice[n]), nd.position(c)
