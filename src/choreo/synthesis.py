@@ -349,7 +349,7 @@ class Cascade:
     @cached_property
     def _sampler_cache(self) -> dict[tuple, Any]:
         """The sampler's tables per edge, cycle and walk step (:func:`_edge_rows`, :func:`_node_rows`,
-        :func:`_step_table`), built on first use."""
+        :func:`_step_table`) and each node's constraints (:func:`_neighbours`), built on first use."""
         return {}
 
     @cached_property
@@ -609,11 +609,15 @@ class _Killer(NamedTuple):
 
 
 def _neighbours(cascade: Cascade) -> dict[int, list[tuple[int, int]]]:
-    nb: dict[int, list[tuple[int, int]]] = defaultdict(list)
-    for (x, y) in cascade.constraints:
-        nb[x].append((x, y))
-        nb[y].append((x, y))
-    return nb
+    """The constraints (node pairs) each node takes part in (cached on the cascade)."""
+    key = ("neighbours",)
+    if key not in cascade._sampler_cache:
+        nb: dict[int, list[tuple[int, int]]] = defaultdict(list)
+        for (x, y) in cascade.constraints:
+            nb[x].append((x, y))
+            nb[y].append((x, y))
+        cascade._sampler_cache[key] = nb
+    return cascade._sampler_cache[key]
 
 
 def _arc_consistency(cascade: Cascade, masks: list[np.ndarray], start: Sequence[int] | None = None,
@@ -636,10 +640,11 @@ def _arc_consistency(cascade: Cascade, masks: list[np.ndarray], start: Sequence[
         nx_ = mx & ((M @ my.astype(np.float32)) > 0)
         ny_ = my & ((nx_.astype(np.float32) @ M) > 0)
         for node, new, old, other in ((x, nx_, mx, y), (y, ny_, my, x)):
-            if not new.any():
+            kept = np.count_nonzero(new)  # new lies within old: fewer means changed
+            if not kept:
                 masks[node] = new
                 return _Killer(node, other, -1)
-            if new.sum() != old.sum():
+            if kept != np.count_nonzero(old):
                 masks[node] = new
                 for k2 in nb[node]:
                     if k2 != key and k2 not in queued:
