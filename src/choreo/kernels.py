@@ -52,22 +52,22 @@ XFORM = np.dtype({"names": ["r", "p", "t"], "formats": [np.complex64, np.complex
 ROW = np.dtype([("lo", np.int64), ("cnt", np.float64)])  # a CSR row: first entry, number of entries
 #: A CSR entry ``(k_x, k_y)`` of one walk step: the candidate ``k`` (= ``k_y``), the number ``cnt``
 #: of the step's edge's paths between the two candidates' clips and the first of them, ``clo``, in
-#: the edge's :class:`choreo.synthesis._EdgeRows`, and the node row ``(r, p, t)`` of ``k``
-#: (:func:`choreo.synthesis._node_rows`).  Counts are floats: ``u * cnt`` is then one multiply,
-#: as exact as by the integer (which numpy converts to float64 first).
-ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("t", np.float32),
-                  ("r", np.complex64), ("p", np.complex64)])
+#: the edge's :class:`choreo.synthesis._EdgeRows`; 16 bytes (the node row of ``k`` is gathered from
+#: :func:`choreo.synthesis._node_rows`, a table small enough for the caches).  Counts are floats:
+#: ``u * cnt`` is then one multiply, as exact as by the integer (which numpy converts to float64
+#: first).
+ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("_", np.int32)])
 #: A clip pair of an edge: first path in the transition table, number of paths, first row in the
 #: edge's :class:`choreo.synthesis._EdgeRows`.
 PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
 
 
 @njit(cache=True, nogil=True)
-def draw_entries(kx, rows, entries, u_node, u_edge, edge_rows, k, nd_r, nd_p, nd_t, g_r, g_p, g_t, idx, j):
+def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, nd_p, nd_t, g_r, g_p, g_t, idx, j):
     """The draws of one walk step of motion selection (:func:`choreo.synthesis._sample_cycle`)
     onto a node still to choose, for every sample ``n``: the entry ``idx[n] = lo + trunc(u_node[n]
     * cnt)`` of the sample's row ``rows[kx[n]]`` (a CSR row of the step's constraint), its
-    candidate ``k[n]`` and node transform ``nd_*[n]``; with ``edge_rows`` (non-empty: the edge's
+    candidate ``k[n]`` and node transform ``nd_*[n] = nodes[k[n]]``; with ``edge_rows`` (non-empty: the edge's
     path is free too) the path offset ``j[n] = trunc(u_edge[n] * cnt)`` and the path's transform
     ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's ``take(..., mode="clip")``
     clips them; the outputs are plain arrays, so that numpy composes them at full speed.  Gathers
@@ -81,10 +81,12 @@ def draw_entries(kx, rows, entries, u_node, u_edge, edge_rows, k, nd_r, nd_p, nd
     for n in range(N):
         e = entries[idx[n]]
         k[n] = e.k
-        nd_r[n], nd_p[n], nd_t[n] = e.r, e.p, e.t
         if ng:
             j[n] = np.int64(u_edge[n] * np.float64(e.cnt))
             at[n] = min(max(np.int64(e.clo) + j[n], 0), ng - 1)
+    for n in range(N):
+        nd = nodes[k[n]]
+        nd_r[n], nd_p[n], nd_t[n] = nd.r, nd.p, nd.t
     for n in range(len(at)):
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
@@ -663,7 +665,8 @@ def warm_up() -> None:
     N = 2
     idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
     for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
-        draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(N), np.zeros(N), edge,
+        draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
+                     np.zeros(N), edge,
                      idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)

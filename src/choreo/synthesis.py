@@ -985,10 +985,8 @@ def _step_table(cascade: Cascade, ci: int, i: int) -> tuple[np.ndarray, np.ndarr
     ka, kb = (kx, indices) if st.forward else (indices, kx)
     er = _edge_rows(cascade, st.edge, st.forward)
     pair = np.take(er.pairs, er.ia[ka] * er.nb + er.ib[kb])
-    node = np.take(_node_rows(cascade, ci)[i], indices)
     entries = np.zeros(len(indices), _ENTRY)
     entries["k"], entries["cnt"], entries["clo"] = indices, pair["cnt"], pair["clo"]
-    entries["r"], entries["p"], entries["t"] = node["r"], node["p"], node["t"]
     out = (rows, entries, pair["lo"].copy())
     cache[key] = out
     return out
@@ -1084,11 +1082,11 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             if free_e:
                 G, j = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)), \
                     np.empty(N, np.int64)
-                kernels.draw_entries(kx, rows, entries, u_node, next(u), _edge_rows(cascade, e, st.forward).rows,
-                                     ky, *nd, *G, idx, j)
+                kernels.draw_entries(kx, rows, entries, node_rows[i], u_node, next(u),
+                                     _edge_rows(cascade, e, st.forward).rows, ky, *nd, *G, idx, j)
                 chosen_p[e] = (lo, idx, j)
             else:
-                kernels.draw_entries(kx, rows, entries, u_node, _NO_U, _NO_ROWS, ky, *nd, *nd, idx, idx)
+                kernels.draw_entries(kx, rows, entries, node_rows[i], u_node, _NO_U, _NO_ROWS, ky, *nd, *nd, idx, idx)
             k[y] = ky
         else:
             if y not in k:
