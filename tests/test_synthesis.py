@@ -386,6 +386,43 @@ def test_same_seed_same_bytes_and_candidates_do_not_depend_on_n(real, tmp_path):
 
 
 
+_SIGNATURES_AFTER_GENERATE = """
+import sys
+from numba.core.registry import CPUDispatcher
+from choreo import config, kernels
+from choreo.database import load_or_build
+from choreo.preprocess import load_or_build as preprocess
+from choreo.spec import Vocabulary, load_scene
+from choreo.synthesis import SynthesisConfig, generate
+
+def signatures():
+    return {n: len(f.signatures) for n, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
+
+db, _ = load_or_build(config.data_path(), config.cache_path())
+pre = preprocess(db, config.cache_path())
+kernels.warm_up()
+before = signatures()
+for name in sys.argv[1:]:
+    scene = load_scene(name, Vocabulary.from_database(db))
+    generate(scene, db, pre.graph, pre.paths, n=2, seed=0, config=SynthesisConfig(samples_per_cycle=200), workers=1)
+print({n: (before[n], k) for n, k in signatures().items() if k != before[n]})
+"""
+
+
+def test_warm_up_compiles_every_kernel_signature_generation_uses(real):
+    # generate loads the compiled loops once before it forks (kernels.warm_up); a signature it
+    # left out would be compiled again by every worker.  A fresh process: this one's other tests
+    # compile signatures of their own
+    import subprocess
+    import sys
+
+    names = [str(SCENES[n]) for n in ("three_people", "tournament")]
+    done = subprocess.run([sys.executable, "-c", _SIGNATURES_AFTER_GENERATE, *names], capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "{}", f"compiled after warm_up (signatures before, after): {done.stdout}"
+
+
 def test_candidates_do_not_depend_on_the_number_of_workers(real, tmp_path):
     db, graph, paths = real
     scene = _scene(real, TRIO)

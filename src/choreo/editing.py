@@ -489,8 +489,8 @@ class _BandFactor:
     are nonzero from the first of them to the segment's end), so it is kept as ``blocks``
     ``(st, b, c0, c1, W_s)``: rows ``st:b``, columns ``c0:c1`` (a scene of 20 characters with
     60,000 frames and 70 interactions: 30 MB instead of a dense 640 MB).  Clearing the interface
-    and ``W``'s forward substitutions (one per interface column, from its band to its segment's
-    end) are compiled loops (:mod:`choreo.kernels`); the factorization is LAPACK's.  Raises
+    and ``W``'s forward substitutions (a segment's interface columns together, to its end) are
+    compiled loops (:mod:`choreo.kernels`); the factorization is LAPACK's.  Raises
     ``numpy.linalg.LinAlgError`` when ``A_RR`` is not positive definite.
     """
 
@@ -1354,8 +1354,8 @@ def _clock_plan(times: np.ndarray, fps: float, who: str = "find_interpenetration
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """How a track with frame ``times`` ``(F,)`` goes on the ``fps`` clock (:func:`resample_warped`):
     ``(clock frame numbers (M,), frame before (M,), weight of the frame after (M,))``; the value at
-    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (:func:`choreo.kernels.track_capsules`).  ``who``
-    names the caller in errors."""
+    clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (as
+    :func:`choreo.kernels.track_capsules` resamples).  ``who`` names the caller in errors."""
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"{who}: need times (F,) with F >= 1, got {t.shape}")

@@ -1199,19 +1199,11 @@ def _yaw(h: np.ndarray) -> np.ndarray:
     return np.stack([np.zeros_like(h), np.sin(h / 2), np.zeros_like(h), np.cos(h / 2)], axis=-1)
 
 
-def blend_weights(k: np.ndarray, blend_frames: int) -> np.ndarray:
-    """Offset weight ``k`` frames after a jump: 1 at ``k = 0``, cosine down to 0 at ``blend_frames``."""
+def blend_weights(k: np.ndarray, blend_frames) -> np.ndarray:
+    """Offset weight ``k`` frames after a jump: 1 at ``k = 0``, cosine down to 0 at ``blend_frames``
+    (one length, or one per entry of ``k``; a length of 0 or less: no offset at all)."""
     k = np.asarray(k, float)
-    if blend_frames <= 0:
-        return np.zeros_like(k)
-    return np.where(k < blend_frames, 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, blend_frames) / blend_frames)), 0.0)
-
-
-def _fade_weights(k: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """:func:`blend_weights` with a fade length per entry (``K`` of 0: no offset at all); the same
-    arithmetic, so the same bits where ``K`` is the shared length."""
-    k = np.asarray(k, float)
-    K = np.broadcast_to(np.asarray(K, float), k.shape)
+    K = np.broadcast_to(np.asarray(blend_frames, float), k.shape)
     Ks = np.where(K > 0, K, 1.0)
     return np.where((k < K) & (K > 0), 0.5 * (1.0 + np.cos(np.pi * np.clip(k, 0, Ks) / Ks)), 0.0)
 
@@ -1279,8 +1271,7 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
         o = np.flatnonzero(~inside)
         h1, r1 = _local_poses(db, np.maximum(a[o] - 1, db.take_start[ta[o]]))
         s_hips[o] = 2 * s_hips[o] - h1
-        so = np.ascontiguousarray(s_rot[o])
-        s_rot[o] = _qmul(so, _qmul(qconj(r1[:, sub]), so))
+        s_rot[o] = _qmul(s_rot[o], _qmul(qconj(r1[:, sub]), s_rot[o]))
     hips_b, rot_b = _local_poses(db, frames[jpos])  # the pose each jump lands on
     inv_b = qconj(rot_b[:, sub])
     dpos = s_hips - hips_b
@@ -1292,19 +1283,19 @@ def _blend(db, frames: np.ndarray, jpos: np.ndarray, take: np.ndarray, K: int,
     link = ids - np.maximum.accumulate(np.where(chained, 0, ids))  # 0 unchained, 1 chained to an unchained jump, ...
     every = np.arange(drot.shape[1])
     if link.max(initial=0) > 0:
-        w_gap = _fade_weights(gap, K_prev)  # what is left of the previous offset at each jump
+        w_gap = blend_weights(gap, K_prev)  # what is left of the previous offset at each jump
         by_link = np.argsort(link, kind="stable")
         bounds = np.searchsorted(link[by_link], np.arange(1, link.max() + 2))
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             x = by_link[lo:hi]
             w = w_gap[x]
             dpos[x] = (s_hips[x] + w[:, None] * dpos[x - 1]) - hips_b[x]
-            carried = np.ascontiguousarray(s_rot[x])
-            kernels.fade(np.ascontiguousarray(drot[x - 1]), w, np.arange(len(x)), carried, every)
+            carried = s_rot[x]  # a copy (x is an index array): fade applies the carried offset in place
+            kernels.fade(drot[x - 1], w, np.arange(len(x)), carried, every)
             drot[x] = _qmul(carried, inv_b[x])
-    w = _fade_weights(age, Kj[owner])
+    w = blend_weights(age, Kj[owner])
     hips = hips + w[:, None] * dpos[owner]
-    kernels.fade(np.ascontiguousarray(drot), w, owner, rot, every if joints is None else np.asarray(joints, np.int64))
+    kernels.fade(drot, w, owner, rot, every if joints is None else np.asarray(joints, np.int64))
     return f, hips, rot
 
 

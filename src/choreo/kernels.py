@@ -67,12 +67,13 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
     """The draws of one walk step of motion selection (:func:`choreo.synthesis._sample_cycle`)
     onto a node still to choose, for every sample ``n``: the entry ``idx[n] = lo + trunc(u_node[n]
     * cnt)`` of the sample's row ``rows[kx[n]]`` (a CSR row of the step's constraint), its
-    candidate ``k[n]`` and node transform ``nd_*[n] = nodes[k[n]]``; with ``edge_rows`` (non-empty: the edge's
-    path is free too) the path offset ``j[n] = trunc(u_edge[n] * cnt)`` and the path's transform
-    ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's ``take(..., mode="clip")``
-    clips them; the outputs are plain arrays, so that numpy composes them at full speed.  Gathers
-    in separate passes (a pass issues many independent reads: the tables are larger than the
-    caches).  No arithmetic but the products ``u * cnt``, so the same numbers as numpy's."""
+    candidate ``k[n]`` and node transform ``nd_*[n] = nodes[k[n]]``; with ``edge_rows``
+    (non-empty: the edge's path is free too) the path offset ``j[n] = trunc(u_edge[n] * cnt)``
+    and the path's transform ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's
+    ``take(..., mode="clip")`` clips them; the outputs are plain arrays, so that numpy composes
+    them at full speed.  Gathers in separate passes (a pass issues many independent reads: the
+    tables are larger than the caches).  No arithmetic but the products ``u * cnt``, so the same
+    numbers as numpy's."""
     nr, ne, ng, N = len(rows), len(entries), len(edge_rows), len(kx)
     for n in range(N):
         row = rows[min(max(kx[n], 0), nr - 1)]
@@ -203,10 +204,9 @@ def interface_solve(ab, l, iface, owner, bounds):
     :func:`clear_interface` of it (LAPACK ``pbtrf``); ``iface (k,)`` sorted; ``owner (k,)`` the
     segment of each interface unknown (so nondecreasing), ``bounds (S, 2)`` the segments (``A``
     is block-diagonal over them).  ``W`` is block-diagonal by segment: a segment's interface
-    columns are nonzero from the first of them (less the band) to the segment's end, and column
-    ``c`` from ``iface[c] - bw`` on, where its forward substitution starts.  Returns ``(a_ii
-    (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0, c1,
-    offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored row by row at
+    columns are nonzero from the first of them (less the band) to the segment's end.  Returns
+    ``(a_ii (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0,
+    c1, offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored row by row at
     ``flat[offset:]``; the forward substitution runs on all of a block's columns at once (a
     column's rows before its band stay zeros)."""
     bw, k = ab.shape[0] - 1, len(iface)
@@ -338,6 +338,16 @@ def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, a
 # --------------------------------------------------------------------------- poses
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _qprod(ax, ay, az, aw, bx, by, bz, bw):
+    """The Hamilton product ``a * b`` of two quaternions ``(x, y, z, w)``: the products and sums of
+    :func:`choreo.rotations.qmul`, in its order."""
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
 @njit(cache=True, nogil=True)
 def forward_positions(order, parents, has_child, rot, pos):
     """:func:`choreo.skeleton.forward_positions`: world positions ``(F, J, 3)`` from local rotations
@@ -361,11 +371,8 @@ def forward_positions(order, parents, has_child, rot, pos):
             out[f, j, 1] = out[f, p, 1] + (vy + uw * ty + (uz * tx - ux * tz))
             out[f, j, 2] = out[f, p, 2] + (vz + uw * tz + (ux * ty - uy * tx))
             if has_child[j]:
-                bx, by, bz, bw = rot[f, j, 0], rot[f, j, 1], rot[f, j, 2], rot[f, j, 3]
-                g[j, 0] = uw * bx + ux * bw + uy * bz - uz * by
-                g[j, 1] = uw * by - ux * bz + uy * bw + uz * bx
-                g[j, 2] = uw * bz + ux * by - uy * bx + uz * bw
-                g[j, 3] = uw * bw - ux * bx - uy * by - uz * bz
+                g[j, 0], g[j, 1], g[j, 2], g[j, 3] = _qprod(ux, uy, uz, uw, rot[f, j, 0], rot[f, j, 1],
+                                                            rot[f, j, 2], rot[f, j, 3])
     return out
 
 
@@ -376,12 +383,8 @@ def qmul(a, b):
     out = np.empty_like(a)
     for i in range(a.shape[0]):
         for s in range(a.shape[1]):
-            ax, ay, az, aw = a[i, s, 0], a[i, s, 1], a[i, s, 2], a[i, s, 3]
-            bx, by, bz, bw = b[i, s, 0], b[i, s, 1], b[i, s, 2], b[i, s, 3]
-            out[i, s, 0] = aw * bx + ax * bw + ay * bz - az * by
-            out[i, s, 1] = aw * by - ax * bz + ay * bw + az * bx
-            out[i, s, 2] = aw * bz + ax * by - ay * bx + az * bw
-            out[i, s, 3] = aw * bw - ax * bx - ay * by - az * bz
+            out[i, s, 0], out[i, s, 1], out[i, s, 2], out[i, s, 3] = _qprod(
+                a[i, s, 0], a[i, s, 1], a[i, s, 2], a[i, s, 3], b[i, s, 0], b[i, s, 1], b[i, s, 2], b[i, s, 3])
     return out
 
 
@@ -422,11 +425,8 @@ def fade(drot, w, owner, rot, joints):
             if n > 0:
                 qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
             j = joints[s]
-            cx, cy, cz, cw = rot[p, j, 0], rot[p, j, 1], rot[p, j, 2], rot[p, j, 3]
-            rot[p, j, 0] = qw * cx + qx * cw + qy * cz - qz * cy
-            rot[p, j, 1] = qw * cy - qx * cz + qy * cw + qz * cx
-            rot[p, j, 2] = qw * cz + qx * cy - qy * cx + qz * cw
-            rot[p, j, 3] = qw * cw - qx * cx - qy * cy - qz * cz
+            rot[p, j, 0], rot[p, j, 1], rot[p, j, 2], rot[p, j, 3] = _qprod(
+                qx, qy, qz, qw, rot[p, j, 0], rot[p, j, 1], rot[p, j, 2], rot[p, j, 3])
 
 
 @njit(cache=True, nogil=True)
@@ -519,7 +519,9 @@ def planted_slides(p0, t0, p1, t1, feet, planted_speed, planted_height):
 
 @njit(cache=True, nogil=True, inline="always")
 def _segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
-    """:func:`choreo.editing._segment_distance` of one pair of segments (the same operations)."""
+    """The distance between segments ``p1 q1`` and ``p2 q2``: the closest points ``p1 + s (q1 -
+    p1)`` and ``p2 + t (q2 - p2)`` with ``s, t`` in ``[0, 1]`` (the clamped solution of the 2 x 2
+    normal equations; a degenerate segment is a point)."""
     d1x, d1y, d1z = q1x - p1x, q1y - p1y, q1z - p1z
     d2x, d2y, d2z = q2x - p2x, q2y - p2y, q2z - p2z
     rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
@@ -666,8 +668,7 @@ def warm_up() -> None:
     idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
     for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
         draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
-                     np.zeros(N), edge,
-                     idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
+                     np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     group_band(np.ones((3, 3)), np.zeros(3, i64), 1)

@@ -886,6 +886,12 @@ _NO_ROWS = np.zeros(0, _XFORM)  # the edge rows of a step whose edge is decided
 _NO_U = np.zeros(0)
 
 
+def _transforms(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Empty per-sample transforms ``(rotation complex64, offset complex64, time float32)``, as
+    the draw kernels fill them."""
+    return np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)
+
+
 class _EdgeRows(NamedTuple):
     """The connecting paths one walk direction of edge ``e`` can use, gathered once.
 
@@ -1077,15 +1083,13 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 rows, kx = np.zeros(1, _ROW), np.zeros(N, np.int64)
                 rows["cnt"] = len(entries)
             u_node = next(u)
-            ky, idx = np.empty(N, np.int64), np.empty(N, np.int64)
-            nd = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32))
+            ky, idx, nd = np.empty(N, np.int64), np.empty(N, np.int64), _transforms(N)
             if free_e:
-                G, j = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)), \
-                    np.empty(N, np.int64)
+                G, j = _transforms(N), np.empty(N, np.int64)
                 kernels.draw_entries(kx, rows, entries, node_rows[i], u_node, next(u),
                                      _edge_rows(cascade, e, st.forward).rows, ky, *nd, *G, idx, j)
                 chosen_p[e] = (lo, idx, j)
-            else:
+            else:  # no edge rows: the path outputs are not written
                 kernels.draw_entries(kx, rows, entries, node_rows[i], u_node, _NO_U, _NO_ROWS, ky, *nd, *nd, idx, idx)
             k[y] = ky
         else:
@@ -1099,8 +1103,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 ok = pr["cnt"] > 0
                 valid = ok if valid is None else valid & ok
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
-                G, j = (np.empty(N, np.complex64), np.empty(N, np.complex64), np.empty(N, np.float32)), \
-                    np.empty(N, np.int64)
+                G, j = _transforms(N), np.empty(N, np.int64)
                 kernels.draw_paths(pr if pr.ndim else np.repeat(pr.reshape(1), N), next(u),
                                    _edge_rows(cascade, e, st.forward).rows, *G, j)
                 chosen_p[e] = (pr["lo"], None, j)
