@@ -241,11 +241,12 @@ def test_banded_solver_equals_the_dense_solve(coupled):
 def test_banded_solver_refuses_a_matrix_that_is_not_positive_definite():
     from choreo.editing import _Banded
 
-    ab = np.zeros((3, 10))
-    ab[0] = 1.0
-    ab[0, 4] = -1.0
-    with pytest.raises(np.linalg.LinAlgError):
-        _Banded(ab, None, [(0, 10)])
+    for bad in (-1.0, np.nan):  # a NaN pivot too (LAPACK's pbtrf lets one through)
+        ab = np.zeros((3, 10))
+        ab[0] = 1.0
+        ab[0, 4] = bad
+        with pytest.raises(np.linalg.LinAlgError):
+            _Banded(ab, None, [(0, 10)])
 
 
 # --------------------------------------------------------------------------- temporal

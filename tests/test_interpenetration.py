@@ -132,15 +132,21 @@ def test_held_first_and_last_poses_are_measured(seed):
 def test_clock_plan_resamples_exactly_like_resample_warped():
     rng = np.random.default_rng(3)
     a_idx, b_idx = np.array([0, 2, 4]), np.array([1, 3, 0])
+    A, B, body = np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((1, 6))
+    grow = np.array([0.1, 0.2, 0.3])
     for frames in (1, 2, 17, 200):
         t = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rng.uniform(0.2, 3.0, frames - 1) / FPS)])
         v = rng.normal(size=(frames, 5, 3))
         clock, want = resample_warped(v, t, FPS)
         got_frames, idx, w = editing._clock_plan(t, FPS)
         np.testing.assert_array_equal(got_frames, np.rint(clock * FPS).astype(int))
-        A, B, _ = kernels.track_capsules(v, idx.astype(np.int64), w, a_idx, b_idx, np.zeros(3))
-        np.testing.assert_array_equal(A, want[:, a_idx])  # bit for bit
-        np.testing.assert_array_equal(B, want[:, b_idx])
+        for m in range(len(clock)):  # the kernel's bodies on the clock frames
+            kernels._frame_capsules(v, 0, frames, idx[m], w[m], a_idx, b_idx, grow, A, B, body, 0)
+            a, b = want[m, a_idx], want[m, b_idx]
+            np.testing.assert_array_equal(A[0], a)  # bit for bit
+            np.testing.assert_array_equal(B[0], b)
+            np.testing.assert_array_equal(body[0], np.concatenate([(np.minimum(a, b) - grow[:, None]).min(0),
+                                                                   (np.maximum(a, b) + grow[:, None]).max(0)]))
 
 
 def test_capsule_boxes_meet_for_an_overlap_just_beyond_the_tolerance():
@@ -152,16 +158,19 @@ def test_capsule_boxes_meet_for_an_overlap_just_beyond_the_tolerance():
     rad, tol = np.array([0.05, 0.02]), 0.05
     gap = rad.sum() - tol - 1e-12
     grow = editing._capsule_growth(rad, tol)
-    a_idx, b_idx, one = np.array([0, 2]), np.array([1, 3]), (np.zeros(1, np.int64), np.zeros(1))
+    a_idx, b_idx = np.array([0, 2]), np.array([1, 3])
     far = np.array([[50.0, 0, 0], [50.0, 1, 0]])
+    i64 = np.int64
     for axis in ([1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.0, 0.8]):
         u = np.array(axis)
         p, q = np.zeros(3), gap * u
         p2, q2 = p + np.cross(u, [0.3, 0.5, 0.1]), q - np.cross(u, [0.2, -0.4, 0.7])
         assert segment_distance(p, p2, q, q2) == pytest.approx(gap, abs=1e-15)
-        body1 = kernels.track_capsules(np.concatenate([[p, p2], far])[None], *one, a_idx, b_idx, grow)
-        body2 = kernels.track_capsules(np.concatenate([-far, [q, q2]])[None], *one, a_idx, b_idx, grow)
-        depth = kernels.capsule_depths(*body1, *body2, rad, grow, np.zeros(1, bool))
+        P = np.stack([np.concatenate([[p, p2], far]), np.concatenate([-far, [q, q2]])])
+        f, i, j, depth = kernels.penetrations(P, np.array([0, 1], i64), np.ones(2, i64), np.zeros((2, 1), i64),
+                                              np.zeros((2, 1)), np.zeros((2, 2), i64), np.zeros((2, 2), i64),
+                                              a_idx, b_idx, rad, grow, tol)
+        assert list(f) == [0] and list(i) == [0] and list(j) == [1]
         assert depth[0] == pytest.approx(tol + 1e-12, abs=1e-14) and depth[0] > tol  # measured, not pruned
 
 

@@ -113,7 +113,7 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
-from scipy.linalg.lapack import dpbtrf, dpbtrs, dpotrf, dpotrs, dtbtrs
+from scipy.linalg.lapack import dpotrf
 
 from . import kernels
 from .annotations import BODY_PARTS
@@ -321,6 +321,7 @@ class EditResult:
     ``spatial_energy_per_track``, ``temporal_energy_per_track``  ``(N,)`` the same per character
     ``before``, ``after``  :class:`Residuals` of the assembled and the edited scene
     ``interpenetrations``  :class:`Penetration` per overlapping (frame, pair), after editing, time order
+                        (``penetrations``: the same as one record array)
     ``foot_slide``, ``foot_slide_share``  planted feet after editing: mean horizontal speed (m/s)
                         and share sliding faster than :data:`SLIDING_SPEED` (:func:`foot_slide`;
                         0 for tracks without positions)
@@ -339,10 +340,14 @@ class EditResult:
     temporal_energy_per_track: np.ndarray
     before: Residuals
     after: Residuals
-    interpenetrations: tuple[Penetration, ...]
+    penetrations: np.ndarray  # (P,) records time, i, j, depth: the interpenetrations as one array
     info: dict[str, Any] = field(default_factory=dict)
     foot_slide: float = 0.0
     foot_slide_share: float = 0.0
+
+    @property
+    def interpenetrations(self) -> tuple[Penetration, ...]:
+        return tuple(Penetration(*r) for r in self.penetrations.tolist())
 
     def metrics(self) -> dict[str, Any]:
         """The JSON-ready per-candidate metrics (energies, residual summaries, interpenetrations)."""
@@ -351,8 +356,8 @@ class EditResult:
             "temporal_energy": self.temporal_energy,
             "residuals_before": self.before.summary(),
             "residuals_after": self.after.summary(),
-            "interpenetration_frames": len(self.interpenetrations),
-            "interpenetration_max_depth": max((p.depth for p in self.interpenetrations), default=0.0),
+            "interpenetration_frames": len(self.penetrations),
+            "interpenetration_max_depth": float(self.penetrations["depth"].max()) if len(self.penetrations) else 0.0,
             "foot_slide": self.foot_slide,
             "foot_slide_share": self.foot_slide_share,
         }
@@ -483,14 +488,15 @@ class _BandFactor:
     """The banded part of a :class:`_Banded` system, which coupling rows on ``iface`` reuse.
 
     ``A`` (lower band ``(bw + 1, N)``, block-diagonal over ``segments``) with the unknowns
-    ``iface`` (sorted) eliminated last: ``l`` the banded Cholesky factor of ``A_RR`` (``A`` with
-    the interface rows and columns cleared and a unit diagonal there), ``W = L_R^-1 A_RI`` and
-    ``base = A_II - W^T W``.  ``W`` is block-diagonal by segment (a segment's interface columns
-    are nonzero from the first of them to the segment's end), so it is kept as ``blocks``
-    ``(st, b, c0, c1, W_s)``: rows ``st:b``, columns ``c0:c1`` (a scene of 20 characters with
-    60,000 frames and 70 interactions: 30 MB instead of a dense 640 MB).  Clearing the interface
-    and ``W``'s forward substitutions (a segment's interface columns together, to its end) are
-    compiled loops (:mod:`choreo.kernels`); the factorization is LAPACK's.  Raises
+    ``iface`` (sorted) eliminated last: ``l``, ``inv`` the banded Cholesky factor of ``A_RR``
+    (``A`` with the interface rows and columns cleared and a unit diagonal there:
+    :func:`choreo.kernels.band_factor`), ``W = L_R^-1 A_RI`` and ``base = A_II - W^T W``.
+    ``W`` is block-diagonal by segment (a segment's interface columns are nonzero from the first
+    of them to the segment's end), so it is kept as ``blocks`` ``(S', 5)`` ``[st, b, c0, c1,
+    offset]`` -- rows ``st:b``, columns ``c0:c1``, stored row by row at ``flat[offset:]`` (a
+    scene of 20 characters with 60,000 frames and 70 interactions: 30 MB instead of a dense
+    640 MB).  The factorization, ``W``'s forward substitutions (a segment's interface columns
+    together, to its end) and the solves are compiled loops (:mod:`choreo.kernels`).  Raises
     ``numpy.linalg.LinAlgError`` when ``A_RR`` is not positive definite.
     """
 
@@ -498,21 +504,19 @@ class _BandFactor:
         iface = self.iface = np.asarray(iface, np.int64)
         k = len(iface)
         ab = np.ascontiguousarray(ab, dtype=float)
-        band = kernels.clear_interface(ab, iface) if k else ab
-        self.l, info = dpbtrf(band, lower=1)
+        self.l, self.inv, info = kernels.band_factor(ab, iface)
         if info != 0:
-            raise np.linalg.LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
-        self.blocks: list[tuple[int, int, int, int, np.ndarray]] = []
+            raise np.linalg.LinAlgError(f"banded matrix not positive definite (pivot of unknown {info - 1})")
+        self.blocks, self.flat = np.zeros((0, 5), np.int64), np.zeros(0)
         self.base = np.zeros((k, k))
         if not k:
             return
         bounds = np.asarray(segments, np.int64).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
-        a_ii, blocks, flat = kernels.interface_solve(ab, np.ascontiguousarray(self.l), iface, owner, bounds)
+        a_ii, self.blocks, self.flat = kernels.interface_solve(ab, self.l, self.inv, iface, owner, bounds)
         wtw = np.zeros((k, k))
-        for st, b, c0, c1, off in blocks.tolist():
-            w = flat[off:off + (b - st) * (c1 - c0)].reshape(b - st, c1 - c0)  # stored row by row
-            self.blocks.append((st, b, c0, c1, w))
+        for st, b, c0, c1, off in self.blocks.tolist():
+            w = self.flat[off:off + (b - st) * (c1 - c0)].reshape(b - st, c1 - c0)
             wtw[c0:c1, c0:c1] = w.T @ w
         self.base = a_ii - wtw
 
@@ -520,19 +524,20 @@ class _BandFactor:
         """The factor of ``a A`` (``a > 0``): ``sqrt(a) L``, ``sqrt(a) W`` and ``a`` times the base."""
         out = object.__new__(_BandFactor)
         r = float(np.sqrt(a))
-        out.iface, out.l, out.base = self.iface, r * self.l, a * self.base
-        out.blocks = [(st, b, c0, c1, r * w) for st, b, c0, c1, w in self.blocks]
+        out.iface, out.l, out.inv, out.base = self.iface, r * self.l, self.inv / r, a * self.base
+        out.blocks, out.flat = self.blocks, r * self.flat
         return out
 
     def twice(self, n: int) -> _BandFactor:
         """The factor of ``A`` twice, block-diagonally (``2 n`` unknowns, this one's ``n``), with the
-        interface in both copies: its pieces are this one's, repeated (LAPACK's factorization of a
+        interface in both copies: its pieces are this one's, repeated (the factorization of a
         block-diagonal band is the blocks' own, bit for bit)."""
         out = object.__new__(_BandFactor)
         k = len(self.iface)
         out.iface = np.concatenate([self.iface, n + self.iface])
-        out.l = np.hstack([self.l, self.l])
-        out.blocks = self.blocks + [(st + n, b + n, c0 + k, c1 + k, w) for st, b, c0, c1, w in self.blocks]
+        out.l, out.inv = np.concatenate([self.l, self.l]), np.concatenate([self.inv, self.inv])
+        out.blocks = np.concatenate([self.blocks, self.blocks + np.array([n, n, k, k, len(self.flat)])])
+        out.flat = np.concatenate([self.flat, self.flat])
         out.base = np.zeros((2 * k, 2 * k))
         out.base[:k, :k] = out.base[k:, k:] = self.base
         return out
@@ -545,10 +550,10 @@ class _Banded:
     block-diagonal over ``segments`` (the tracks: a frame is coupled to its neighbours only);
     ``U`` (:class:`_Rows`, ``(r, N)``) holds the interaction rows that couple tracks.  The matrix
     is factorized by block Cholesky with the unknowns the interaction rows touch (the interface
-    ``I``) eliminated last (:class:`_BandFactor`): the rest ``R`` keeps ``A``'s band (LAPACK
-    ``pbtrf``), ``W = L_R^-1 A_RI`` takes one forward substitution per interface column, within its
-    own segment (so ``W^T W`` is block-diagonal by segment), and the interface's Schur
-    complement ``A_II + (U^T U)_II - W^T W`` is small and dense.  This is Cholesky of the whole
+    ``I``) eliminated last (:class:`_BandFactor`): the rest ``R`` keeps ``A``'s band, ``W =
+    L_R^-1 A_RI`` takes one forward substitution per interface column, within its own segment
+    (so ``W^T W`` is block-diagonal by segment), and the interface's Schur complement ``A_II +
+    (U^T U)_II - W^T W`` is small and dense (LAPACK ``potrf``).  This is Cholesky of the whole
     matrix in another order, so as stable as that (a Woodbury update of ``A`` is not: ``A``
     alone is nearly singular -- the weak anchors -- and its solution cancels against the
     update).  ``factor``: a :class:`_BandFactor` of this ``A`` whose interface holds every
@@ -564,6 +569,7 @@ class _Banded:
         if factor is None:
             factor = _BandFactor(ab, np.unique(cols), segments)
         f = self.f = factor
+        self.schur = np.zeros((0, 0))
         if not len(f.iface):
             return
         at = np.searchsorted(f.iface, cols)
@@ -572,31 +578,19 @@ class _Banded:
         uu = np.zeros((u.count if u is not None else 0, len(f.iface)))
         if u is not None:
             np.add.at(uu, (u.rows, at), u.vals)
-        # LAPACK directly (as scipy's cho_factor / cho_solve call it, without their per-call checks)
-        self.schur, info = dpotrf(f.base + uu.T @ uu, lower=0, clean=0)
+        # LAPACK directly (as scipy's cho_factor calls it, without its per-call checks)
+        schur, info = dpotrf(f.base + uu.T @ uu, lower=0, clean=0)
         if info != 0:
             raise np.linalg.LinAlgError(f"interface matrix not positive definite (LAPACK potrf info {info})")
+        self.schur = np.ascontiguousarray(schur)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape."""
+        """``x`` ``(N,)`` or ``(N, k)`` for ``rhs`` of the same shape (:func:`choreo.kernels.band_solve`)."""
         f = self.f
-        b = np.asarray(rhs, dtype=float)
-        b2 = b if b.ndim == 2 else b[:, None]
-        if not len(f.iface):
-            x, _ = dpbtrs(f.l, b2, lower=1)
-        else:
-            b_r = b2.copy()
-            b_r[f.iface] = 0.0
-            y, _ = dtbtrs(f.l, b_r, uplo="L")
-            r = b2[f.iface].copy()
-            for st, end, c0, c1, w in f.blocks:
-                r[c0:c1] -= w.T @ y[st:end]
-            x_i, _ = dpotrs(self.schur, r, lower=0)
-            for st, end, c0, c1, w in f.blocks:
-                y[st:end] -= w @ x_i[c0:c1]
-            x, _ = dtbtrs(f.l, y, uplo="L", trans="T")
-            x[f.iface] = x_i
-        return x if b.ndim == 2 else x[:, 0]
+        b = np.array(rhs, dtype=float, order="F")  # a copy, its columns solved in place
+        for col in (b,) if b.ndim == 1 else b.T:
+            kernels.band_solve(f.l, f.inv, f.iface, f.blocks, f.flat, self.schur, col)
+        return b
 
 
 # --------------------------------------------------------------------------- constraints
@@ -1176,22 +1170,26 @@ def edit(
     et = temporal.energy_per_track(t)
     new_g, new_t = layout.split(new_ground), layout.split(t)
 
-    pens: tuple[Penetration, ...] = ()
+    pens = np.zeros(0, _PENETRATION)
     slide = (0.0, 0.0)
-    if any(tr.positions is not None for tr in tracks):
-        edited = [
-            None if tr.positions is None else apply_ground_edit(tr.positions, tr.ground, g)
-            for tr, g in zip(tracks, new_g)
-        ]
+    with_positions = [n for n, tr in enumerate(tracks) if tr.positions is not None]
+    if with_positions:
+        # the edited poses of all tracks with positions in one array (the interpenetration test
+        # reads them all at once), each track's a view of it
+        sizes = [tracks[n].n_frames for n in with_positions]
+        moved = np.empty((sum(sizes), len(CANONICAL), 3))
+        edited: list[np.ndarray | None] = [None] * len(tracks)
+        for n, a, b in zip(with_positions, np.cumsum([0] + sizes[:-1]), np.cumsum(sizes)):
+            edited[n] = apply_ground_edit(tracks[n].positions, tracks[n].ground, new_g[n], out=moved[a:b])
         slide = foot_slide(tracks, edited, new_t)
-        if sum(e is not None for e in edited) >= 2:
-            pens = tuple(find_interpenetrations(edited, new_t, config))
+        if len(with_positions) >= 2:
+            pens = _penetration_table(moved, with_positions, sizes, [new_t[n] for n in with_positions], config, True)
     info = {"gauss_newton_costs": costs, "unknowns_spatial": 3 * layout.n, **temporal.info}
     return EditResult(
         ground=new_g, times=new_t, root_offsets=layout.split(offsets),
         spatial_energy=float(es.mean()), temporal_energy=float(et.mean()),
         spatial_energy_per_track=es, temporal_energy_per_track=et,
-        before=before, after=after, interpenetrations=pens, info=info,
+        before=before, after=after, penetrations=pens, info=info,
         foot_slide=slide[0], foot_slide_share=slide[1],
     )
 
@@ -1226,12 +1224,14 @@ def foot_slide(tracks: Sequence[Track], edited: Sequence[np.ndarray | None],
     return float(s.mean()), float((s > SLIDING_SPEED).mean())
 
 
-def apply_ground_edit(positions: np.ndarray, old_ground: np.ndarray, new_ground: np.ndarray) -> np.ndarray:
+def apply_ground_edit(positions: np.ndarray, old_ground: np.ndarray, new_ground: np.ndarray,
+                      out: np.ndarray | None = None) -> np.ndarray:
     """Re-root every frame's pose from its old ground frame to its new one.
 
     ``positions`` ``(F, J, 3)`` world joint positions (m, Y up); ``old_ground``, ``new_ground``
     ``(F, 3)`` ``[x, z, heading]``.  Each frame's joints move rigidly on the floor by
-    ``new o old^-1`` (heights unchanged).  Returns a new ``(F, J, 3)`` array.
+    ``new o old^-1`` (heights unchanged).  Returns a new ``(F, J, 3)`` array, or ``out`` (a
+    C-contiguous float array of that shape, not ``positions``) filled.
     """
     pos = np.asarray(positions, dtype=float)
     old, new = np.asarray(old_ground, dtype=float), np.asarray(new_ground, dtype=float)
@@ -1240,9 +1240,14 @@ def apply_ground_edit(positions: np.ndarray, old_ground: np.ndarray, new_ground:
             "apply_ground_edit: need positions (F, J, 3) and grounds (F, 3); "
             f"got {pos.shape}, {old.shape}, {new.shape}"
         )
+    if out is None:
+        out = np.empty(pos.shape)
+    elif out.shape != pos.shape or out.dtype != float or not out.flags.c_contiguous or np.shares_memory(out, pos):
+        raise ValueError(f"apply_ground_edit: out must be a C-contiguous float array {pos.shape}, not the input")
     m = compose(from_ground(new), inverse(from_ground(old)))
-    return kernels.ground_edit(np.ascontiguousarray(pos), np.ascontiguousarray(m.r, dtype=complex),
-                               np.ascontiguousarray(m.p, dtype=complex))
+    kernels.ground_edit(np.ascontiguousarray(pos), np.ascontiguousarray(m.r, dtype=complex),
+                        np.ascontiguousarray(m.p, dtype=complex), out)
+    return out
 
 
 def resample_warped(
@@ -1293,60 +1298,66 @@ def find_interpenetrations(
     is the largest ``r_a + r_b - distance`` over capsule pairs.  Each body's capsules are
     resampled once per clock frame, and only capsule pairs that can overlap by more than
     ``config.penetration_tolerance`` are measured: boxes around single capsules and whole
-    bodies prune frames and pairs (:func:`choreo.kernels.capsule_depths`, a compiled loop).
-    Where both poses are held (before or after both runs) one frame of each such stretch is
-    measured for all of it.  A track shorter than one clock step that holds no clock frame is
-    skipped.  Returns
+    bodies prune frames and pairs (:func:`choreo.kernels.penetrations`, a compiled loop).
+    Where both poses are held (before or after both runs) they are measured once for all of such a
+    stretch.  A track shorter than one clock step that holds no clock frame is skipped.  Returns
     :class:`Penetration` ``(time, i, j, depth)`` sorted by time, then pair.
     """
+    rows = []
+    for n, pos in enumerate(positions):
+        if pos is None:
+            continue
+        pos = np.asarray(pos, dtype=float)
+        if pos.ndim != 3 or pos.shape[1:] != (len(CANONICAL), 3) or len(pos) != len(times[n]):
+            raise ValueError(
+                f"find_interpenetrations: positions[{n}] must be ({len(times[n])}, {len(CANONICAL)}, 3), "
+                f"got {pos.shape}"
+            )
+        rows.append((n, pos))
+    table = _penetration_table(np.concatenate([p for _, p in rows]) if rows else np.zeros((0, len(CANONICAL), 3)),
+                               [n for n, _ in rows], [len(p) for _, p in rows], [times[n] for n, _ in rows],
+                               config, hold)
+    return [Penetration(*r) for r in table.tolist()]
+
+
+#: :func:`_penetration_table`'s rows: :class:`Penetration`'s fields.
+_PENETRATION = np.dtype([("time", float), ("i", np.int64), ("j", np.int64), ("depth", float)])
+
+
+def _penetration_table(P: np.ndarray, tracks: Sequence[int], sizes: Sequence[int], times: Sequence[np.ndarray],
+                       config: EditConfig, hold: bool) -> np.ndarray:
+    """:func:`find_interpenetrations` as a :data:`_PENETRATION` array, for tracks numbered ``tracks``
+    whose joint positions are consecutive blocks of ``sizes`` frames of ``P (rows, J, 3)``."""
     caps = config.capsules
     a_idx = np.array([CANONICAL.index(c[0]) for c in caps], np.int64)
     b_idx = np.array([CANONICAL.index(c[1]) for c in caps], np.int64)
     rad = np.array([c[2] for c in caps], dtype=float)
     tol = config.penetration_tolerance
-    grow = _capsule_growth(rad, tol)
-    plans = []
-    for n, (pos, t) in enumerate(zip(positions, times)):
-        if pos is None:
-            continue
-        pos = np.asarray(pos, dtype=float)
-        if pos.ndim != 3 or pos.shape[1:] != (len(CANONICAL), 3) or len(pos) != len(t):
-            raise ValueError(
-                f"find_interpenetrations: positions[{n}] must be ({len(t)}, {len(CANONICAL)}, 3), got {pos.shape}"
-            )
-        frames, idx, w = _clock_plan(t, config.fps)
-        if len(frames):
-            plans.append((n, pos, frames, idx, w))
-    running = {n: (int(frames[0]), int(frames[-1])) for n, _, frames, _, _ in plans}  # before the held frames
-    if hold and plans:  # held poses: the first clock frame's before, the last one's after
-        lo, hi = min(pl[2][0] for pl in plans), max(pl[2][-1] for pl in plans)
-        for q, (n, pos, frames, idx, w) in enumerate(plans):
-            b, a = int(frames[0] - lo), int(hi - frames[-1])
-            plans[q] = (n, pos, np.arange(lo, hi + 1), np.concatenate([np.full(b, idx[0]), idx, np.full(a, idx[-1])]),
-                        np.concatenate([np.full(b, w[0]), w, np.full(a, w[-1])]))
-    # every body's capsules and boxes on every frame of its clock (compiled: choreo.kernels)
-    bodies = [(n, frames, kernels.track_capsules(np.ascontiguousarray(pos), idx.astype(np.int64),
-                                                 np.ascontiguousarray(w, dtype=float), a_idx, b_idx, grow))
-              for n, pos, frames, idx, w in plans]
-    out: list[Penetration] = []
-    for x, (nx, fi, caps_x) in enumerate(bodies):
-        for ny, fj, caps_y in bodies[x + 1:]:
-            lo, hi = max(fi[0], fj[0]), min(fi[-1], fj[-1])
-            if hi < lo:
-                continue
-            f = np.arange(lo, hi + 1)
-            same = np.zeros(len(f), bool)
-            if hold:  # both poses held (before or after their runs) as on the frame before: the same depth
-                (ax, bx), (ay, by) = running[nx], running[ny]
-                sx = np.where(f < ax, 1, np.where(f > bx, 2, 0))
-                sy = np.where(f < ay, 1, np.where(f > by, 2, 0))
-                same[1:] = (sx[1:] > 0) & (sy[1:] > 0) & (sx[1:] == sx[:-1]) & (sy[1:] == sy[:-1])
-            si, sj = slice(lo - fi[0], hi - fi[0] + 1), slice(lo - fj[0], hi - fj[0] + 1)
-            depth = kernels.capsule_depths(*(c[si] for c in caps_x), *(c[sj] for c in caps_y), rad, grow, same)
-            hit = np.flatnonzero(depth > tol)
-            out.extend(Penetration(float(t / config.fps), nx, ny, float(d))
-                       for t, d in zip(f[hit].tolist(), depth[hit].tolist()))
-    out.sort()
+    plans = [(q, *_clock_plan(t, config.fps)) for q, t in enumerate(times)]
+    plans = [pl for pl in plans if len(pl[1])]
+    if len(plans) < 2:
+        return np.zeros(0, _PENETRATION)
+    lo = min(int(pl[1][0]) for pl in plans)
+    hi = max(int(pl[1][-1]) for pl in plans)
+    T, M = len(plans), hi - lo + 1
+    idx, w = np.zeros((T, M), np.int64), np.zeros((T, M))
+    span, run = np.zeros((T, 2), np.int64), np.zeros((T, 2), np.int64)
+    row0 = np.concatenate([[0], np.cumsum(sizes)])[[q for q, *_ in plans]].astype(np.int64)
+    for t, (_, frames, ix, wt) in enumerate(plans):
+        a, b = int(frames[0]) - lo, int(frames[-1]) - lo
+        run[t] = a, b
+        span[t] = (0, M - 1) if hold else (a, b)
+        idx[t, a:b + 1], w[t, a:b + 1] = ix, wt
+        if hold:  # held poses: the first clock frame's before, the last one's after
+            idx[t, :a], w[t, :a] = ix[0], wt[0]
+            idx[t, b + 1:], w[t, b + 1:] = ix[-1], wt[-1]
+    f, i, j, d = kernels.penetrations(np.ascontiguousarray(P, dtype=float), row0,
+                                      np.asarray(sizes, np.int64)[[q for q, *_ in plans]], idx, w, span, run,
+                                      a_idx, b_idx, rad, _capsule_growth(rad, tol), float(tol))
+    number = np.array([tracks[q] for q, *_ in plans], np.int64)
+    out = np.empty(len(f), _PENETRATION)
+    out["time"] = (f + lo) / config.fps
+    out["i"], out["j"], out["depth"] = number[i], number[j], d
     return out
 
 
@@ -1355,7 +1366,7 @@ def _clock_plan(times: np.ndarray, fps: float, who: str = "find_interpenetration
     """How a track with frame ``times`` ``(F,)`` goes on the ``fps`` clock (:func:`resample_warped`):
     ``(clock frame numbers (M,), frame before (M,), weight of the frame after (M,))``; the value at
     clock frame ``m`` is ``v[idx] * (1 - w) + v[idx + 1] * w`` (as
-    :func:`choreo.kernels.track_capsules` resamples).  ``who`` names the caller in errors."""
+    :func:`choreo.kernels.penetrations` resamples).  ``who`` names the caller in errors."""
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"{who}: need times (F,) with F >= 1, got {t.shape}")

@@ -15,9 +15,12 @@ interface solves; edits agree with the all-numpy editor to 1e-10 m).
 * :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step
   for all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay numpy, so the
   sampler's choices stay those of its plain numpy reference, bit for bit.
-* :func:`band_gram`, :func:`group_band`, :func:`clear_interface`, :func:`interface_solve`: band
-  Gram matrices and the interface part of the block Cholesky factorization of the editor's
-  banded systems (:class:`choreo.editing._BandGram`, :class:`choreo.editing._BandFactor`).
+* :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
+  :func:`band_solve`: band Gram matrices, and the block Cholesky factorization of the editor's
+  banded systems with its solves (:class:`choreo.editing._BandGram`,
+  :class:`choreo.editing._BandFactor`, :class:`choreo.editing._Banded`): band Cholesky and
+  triangular solves with the pivots' reciprocals (faster here than LAPACK's ``pbtrf`` and
+  ``tbtrs``, whose per-column calls dominate at a band of 2-6).
 * :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
   gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
 * :func:`forward_positions`, :func:`qmul`, :func:`fade`, :func:`place_poses`: forward kinematics,
@@ -25,9 +28,8 @@ interface solves; edits agree with the all-numpy editor to 1e-10 m).
   :mod:`choreo.graph`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over joint
   positions (edited positions, the time warp's activity, foot slide).
-* :func:`track_capsules`, :func:`capsule_depths`: the interpenetration test, a body's capsules on
-  its clock and one pair of bodies over their common clock frames
-  (:func:`choreo.editing.find_interpenetrations`).
+* :func:`penetrations`: the interpenetration test, every pair of bodies frame by frame on the
+  scene clock (:func:`choreo.editing.find_interpenetrations`).
 
 Compiled code is cached on disk next to this file (``cache=True``; numba falls back to a user
 cache folder where that is not writable), so only the first run after an install compiles
@@ -182,28 +184,131 @@ def _band_at(ab, i, j):
 
 
 @njit(cache=True, nogil=True)
-def clear_interface(ab, iface):
-    """A copy of the band ``ab`` with the rows and columns ``iface`` (sorted) cleared and 1 on
-    their diagonal: ``A_RR`` with the interface unknowns set apart."""
-    out = ab.copy()
-    bw = ab.shape[0] - 1
+def band_factor(ab, iface):
+    """The banded Cholesky factor of ``A_RR``: the symmetric band ``ab (w, n)`` (LAPACK lower
+    storage, ``ab[d, c] = A[c + d, c]``) with the rows and columns ``iface`` cleared and 1 on
+    their diagonal (the interface unknowns set apart, :class:`choreo.editing._BandFactor`).
+
+    Returns ``(l, inv, info)``: ``l (n, w)`` with ``l[c, d] = L[c + d, c]`` (a column's entries
+    side by side), ``inv (n,)`` the reciprocals of the diagonal, and ``info`` 0, or ``c + 1``
+    when the pivot of column ``c`` is not positive (NaN included: the matrix is not positive
+    definite).  Column by column, as LAPACK's unblocked ``pbtf2``: the column scaled by the
+    reciprocal of its pivot's square root, then the rank-one update of the next ``w - 1``
+    columns."""
+    w, n = ab.shape
+    a = np.empty((n, w))
+    for c in range(n):
+        for d in range(w):
+            a[c, d] = ab[d, c]
     for c in iface:
-        for d in range(bw + 1):
-            out[d, c] = 0.0  # column c below the diagonal
+        for d in range(w):
+            a[c, d] = 0.0  # column c below the diagonal
             if c - d >= 0:
-                out[d, c - d] = 0.0  # row c left of the diagonal
-        out[0, c] = 1.0
-    return out
+                a[c - d, d] = 0.0  # row c left of the diagonal
+        a[c, 0] = 1.0
+    inv = np.empty(n)
+    for c in range(n):
+        pivot = a[c, 0]
+        if not pivot > 0.0:
+            return a, inv, c + 1
+        s = math.sqrt(pivot)
+        a[c, 0] = s
+        r = 1.0 / s
+        inv[c] = r
+        kn = min(w - 1, n - 1 - c)
+        for d in range(1, kn + 1):
+            a[c, d] *= r
+        for e in range(1, kn + 1):
+            le = a[c, e]
+            for d in range(e, kn + 1):
+                a[c + e, d - e] -= a[c, d] * le
+    return a, inv, 0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _band_forward(l, inv, b, lo, hi):
+    """``b[lo:hi] <- L^-1 b[lo:hi]`` for the band factor ``l``, ``inv`` (:func:`band_factor`;
+    ``L`` block-diagonal there) and ``b (n, m)``, all ``m`` columns at once."""
+    w, m = l.shape[1], b.shape[1]
+    for c in range(lo, hi):
+        r = inv[c]
+        for q in range(m):
+            b[c, q] *= r
+        for d in range(1, min(w - 1, hi - 1 - c) + 1):
+            ld = l[c, d]
+            for q in range(m):
+                b[c + d, q] -= ld * b[c, q]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _band_forward1(l, inv, x):
+    """``x <- L^-1 x`` for one column ``x (n,)`` (a chain of dependent steps: its own loop)."""
+    n, w = l.shape
+    for c in range(n):
+        v = x[c] * inv[c]
+        x[c] = v
+        for d in range(1, min(w - 1, n - 1 - c) + 1):
+            x[c + d] -= l[c, d] * v
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _band_backward1(l, inv, x):
+    """``x <- L^-T x`` for one column ``x (n,)``."""
+    n, w = l.shape
+    for c in range(n - 1, -1, -1):
+        t = 0.0
+        for d in range(min(w - 1, n - 1 - c), 0, -1):
+            t += l[c, d] * x[c + d]
+        x[c] = (x[c] - t) * inv[c]
 
 
 @njit(cache=True, nogil=True)
-def interface_solve(ab, l, iface, owner, bounds):
+def band_solve(l, inv, iface, blocks, flat, schur, x):
+    """Solves ``A x = b`` in place (``x (n,)`` holds ``b``) with the block Cholesky factor of
+    :class:`choreo.editing._BandFactor` and :class:`choreo.editing._Banded`: ``l``, ``inv``
+    (:func:`band_factor` of ``A_RR``), the interface ``iface (k,)`` with ``W = L_R^-1 A_RI`` in
+    ``blocks``/``flat`` (:func:`interface_solve`) and ``schur (k, k)`` the upper Cholesky
+    factor of the Schur complement (LAPACK ``potrf``; only its upper triangle is read).
+    Forward substitution with the interface rows of ``b`` set apart, the interface solved, then
+    back substitution; ``W``'s products by BLAS."""
+    k = len(iface)
+    r = np.empty(k)
+    for c in range(k):
+        r[c] = x[iface[c]]
+        x[iface[c]] = 0.0
+    _band_forward1(l, inv, x)
+    if k:
+        for s in range(len(blocks)):
+            st, end, c0, c1, off = blocks[s, 0], blocks[s, 1], blocks[s, 2], blocks[s, 3], blocks[s, 4]
+            w = flat[off:off + (end - st) * (c1 - c0)].reshape(end - st, c1 - c0)
+            r[c0:c1] -= np.dot(w.T, x[st:end])  # r_I -= W^T y
+        for c in range(k):  # U^T z = r, then U x_I = z (in r)
+            t = r[c]
+            for e in range(c):
+                t -= schur[e, c] * r[e]
+            r[c] = t / schur[c, c]
+        for c in range(k - 1, -1, -1):
+            t = r[c]
+            for e in range(c + 1, k):
+                t -= schur[c, e] * r[e]
+            r[c] = t / schur[c, c]
+        for s in range(len(blocks)):
+            st, end, c0, c1, off = blocks[s, 0], blocks[s, 1], blocks[s, 2], blocks[s, 3], blocks[s, 4]
+            w = flat[off:off + (end - st) * (c1 - c0)].reshape(end - st, c1 - c0)
+            x[st:end] -= np.dot(w, r[c0:c1])  # y_R -= W x_I
+    _band_backward1(l, inv, x)
+    for c in range(k):
+        x[iface[c]] = r[c]
+
+
+@njit(cache=True, nogil=True)
+def interface_solve(ab, l, inv, iface, owner, bounds):
     """``A_II`` and ``W = L_R^-1 A_RI`` for :class:`choreo.editing._BandFactor`.
 
-    ``ab``: ``A``'s lower band ``(bw + 1, N)``; ``l``: the banded Cholesky factor of
-    :func:`clear_interface` of it (LAPACK ``pbtrf``); ``iface (k,)`` sorted; ``owner (k,)`` the
-    segment of each interface unknown (so nondecreasing), ``bounds (S, 2)`` the segments (``A``
-    is block-diagonal over them).  ``W`` is block-diagonal by segment: a segment's interface
+    ``ab``: ``A``'s lower band ``(bw + 1, N)``; ``l``, ``inv``: the banded Cholesky factor of
+    ``A_RR`` (:func:`band_factor`); ``iface (k,)`` sorted; ``owner (k,)`` the segment of each
+    interface unknown (so nondecreasing), ``bounds (S, 2)`` the segments (``A`` is
+    block-diagonal over them).  ``W`` is block-diagonal by segment: a segment's interface
     columns are nonzero from the first of them (less the band) to the segment's end.  Returns
     ``(a_ii (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0,
     c1, offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored row by row at
@@ -242,14 +347,7 @@ def interface_solve(ab, l, iface, owner, bounds):
                 y[i - st, c - c0] = _band_at(ab, i, g)
             for c2 in range(max(c0, c - bw), min(c1, c + bw + 1)):
                 y[iface[c2] - st, c - c0] = 0.0
-        for j in range(end - st):  # forward substitution L y = A_RI, all the block's columns at once
-            inv = l[0, st + j]
-            for c in range(nc):
-                y[j, c] /= inv
-            for d in range(1, min(bw, end - st - 1 - j) + 1):
-                ld = l[d, st + j]
-                for c in range(nc):
-                    y[j + d, c] -= y[j, c] * ld
+        _band_forward(l[st:end], inv[st:end], y, 0, end - st)
     return a_ii, blocks, flat
 
 
@@ -457,11 +555,10 @@ def place_poses(table_xz, table_y, frames, blended, fk, r, p):
 
 
 @njit(cache=True, nogil=True)
-def ground_edit(pos, mr, mp):
+def ground_edit(pos, mr, mp, out):
     """:func:`choreo.editing.apply_ground_edit`: every frame ``f`` of ``pos (F, J, 3)`` moved on
-    the floor by the transform ``(mr[f], mp[f])`` (complex ``z + i x``; heights kept)."""
+    the floor by the transform ``(mr[f], mp[f])`` (complex ``z + i x``; heights kept), into ``out``."""
     F, J = pos.shape[0], pos.shape[1]
-    out = np.empty((F, J, 3))
     for f in range(F):
         r, p = mr[f], mp[f]
         for j in range(J):
@@ -547,107 +644,149 @@ def _segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-@njit(cache=True, nogil=True)
-def track_capsules(pos, idx, w, a_idx, b_idx, grow):
-    """A body's capsules on every frame of its clock, and the box around them.
+@njit(cache=True, nogil=True, inline="always")
+def _frame_capsules(P, row0, nf, k0, wm, a_idx, b_idx, grow, A, B, body, t):
+    """Body ``t``'s capsules on one clock frame into ``A[t]``, ``B[t]`` ``(C, 3)`` (their ends)
+    and its box ``body[t] (6,)``.
 
-    ``pos (F, J, 3)`` the track's joint positions; clock frame ``m`` is ``pos[idx[m]] (1 - w[m])
-    + pos[min(idx[m] + 1, F - 1)] w[m]`` (:func:`choreo.editing._clock_plan`); capsule ``c``
-    runs from joint ``a_idx[c]`` to ``b_idx[c]`` and its box reaches ``grow[c]`` beyond the
-    segment (:func:`choreo.editing._capsule_growth`).  Returns the ends ``A``, ``B`` ``(M, C,
-    3)`` and the body boxes ``(M, 6)``, the union of the capsules' boxes, as ``[lo x, lo y, lo
-    z, hi x, hi y, hi z]``."""
-    M, C, F = len(idx), len(a_idx), pos.shape[0]
-    A = np.empty((M, C, 3))
-    B = np.empty((M, C, 3))
-    body = np.empty((M, 6))
-    for m in range(M):
-        k0 = idx[m]
-        k1 = min(k0 + 1, F - 1)
-        wm = w[m]
-        vm = 1.0 - wm
-        for d in range(3):
-            lo, hi = np.inf, -np.inf
-            for c in range(C):
-                ja, jb = a_idx[c], b_idx[c]
-                a = pos[k0, ja, d] * vm + pos[k1, ja, d] * wm
-                b = pos[k0, jb, d] * vm + pos[k1, jb, d] * wm
-                A[m, c, d] = a
-                B[m, c, d] = b
-                lo = min(lo, min(a, b) - grow[c])
-                hi = max(hi, max(a, b) + grow[c])
-            body[m, d] = lo
-            body[m, 3 + d] = hi
-    return A, B, body
+    The track's frames are rows ``row0 .. row0 + nf - 1`` of ``P (rows, J, 3)``; the clock frame
+    is ``frame k0 (1 - wm) + frame min(k0 + 1, nf - 1) wm`` (:func:`choreo.editing._clock_plan`,
+    as :func:`choreo.editing.resample_warped` interpolates); capsule ``c`` runs from joint
+    ``a_idx[c]`` to ``b_idx[c]`` and its box reaches ``grow[c]`` beyond the segment
+    (:func:`choreo.editing._capsule_growth`).  The body box is the union of the capsules' boxes,
+    ``[lo x, lo y, lo z, hi x, hi y, hi z]``."""
+    r0 = row0 + k0
+    r1 = row0 + min(k0 + 1, nf - 1)
+    vm = 1.0 - wm
+    for d in range(3):
+        lo, hi = np.inf, -np.inf
+        for c in range(len(a_idx)):
+            ja, jb = a_idx[c], b_idx[c]
+            a = P[r0, ja, d] * vm + P[r1, ja, d] * wm
+            b = P[r0, jb, d] * vm + P[r1, jb, d] * wm
+            A[t, c, d] = a
+            B[t, c, d] = b
+            lo = min(lo, min(a, b) - grow[c])
+            hi = max(hi, max(a, b) + grow[c])
+        body[t, d] = lo
+        body[t, 3 + d] = hi
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _capsule_meets(A, B, m, c, grow, box):
-    """Whether capsule ``c``'s box on frame ``m`` (its segment ``A[m, c]``-``B[m, c]`` grown by
-    ``grow``) meets ``box`` ``[lo x, lo y, lo z, hi x, hi y, hi z]`` (touching counts)."""
+def _capsule_meets(A, B, t, c, grow, body, u):
+    """Whether capsule ``c`` of body ``t`` (its segment ``A[t, c]``-``B[t, c]`` grown by
+    ``grow``) meets the box ``body[u]`` ``[lo x, lo y, lo z, hi x, hi y, hi z]`` (touching counts)."""
     for d in range(3):
-        a, b = A[m, c, d], B[m, c, d]
-        if min(a, b) - grow > box[3 + d] or box[d] > max(a, b) + grow:
+        a, b = A[t, c, d], B[t, c, d]
+        if min(a, b) - grow > body[u, 3 + d] or body[u, d] > max(a, b) + grow:
             return False
     return True
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _capsules_meet(A1, B1, A2, B2, m, c1, c2, g1, g2):
-    """Whether the boxes of capsule ``c1`` of body 1 and ``c2`` of body 2 on frame ``m`` meet."""
+def _capsules_meet(A, B, x, c1, y, c2, g1, g2):
+    """Whether the boxes of capsule ``c1`` of body ``x`` and ``c2`` of body ``y`` meet."""
     for d in range(3):
-        a1, b1, a2, b2 = A1[m, c1, d], B1[m, c1, d], A2[m, c2, d], B2[m, c2, d]
+        a1, b1, a2, b2 = A[x, c1, d], B[x, c1, d], A[y, c2, d], B[y, c2, d]
         if min(a1, b1) - g1 > max(a2, b2) + g2 or min(a2, b2) - g2 > max(a1, b1) + g1:
             return False
     return True
 
 
-@njit(cache=True, nogil=True)
-def capsule_depths(A1, B1, body1, A2, B2, body2, rad, grow, same):
-    """The deepest overlap ``max(r_a + r_b - distance)`` of two bodies on each common frame.
+@njit(cache=True, nogil=True, inline="always")
+def _pair_depth(A, B, body, x, y, rad, grow, near1, near2):
+    """The deepest overlap ``max(r_a + r_b - distance)`` of bodies ``x`` and ``y`` on one frame
+    (capsule ends ``A``, ``B`` ``(T, C, 3)``, boxes ``body (T, 6)``: :func:`_frame_capsules`;
+    ``near1``, ``near2`` ``(C,)`` scratch).  Only capsule pairs whose boxes meet, each box meeting
+    the other body's, are measured; ``-inf`` when the body boxes do not meet or no such pair is
+    left.  Pruning loses nothing above the tolerance: two capsules that overlap by more than
+    ``tol`` (``distance < r_a + r_b - tol``) have meeting boxes -- on every axis their segments'
+    extents are closer than the distance, which is less than the sum of the two growths (``rad -
+    tol / 2`` each) -- and so do either capsule's box and the other body's box."""
+    if (body[x, 0] > body[y, 3] or body[y, 0] > body[x, 3] or body[x, 1] > body[y, 4] or body[y, 1] > body[x, 4]
+            or body[x, 2] > body[y, 5] or body[y, 2] > body[x, 5]):
+        return -np.inf
+    n1 = n2 = 0
+    for c in range(len(rad)):  # capsules whose box meets the other body's
+        if _capsule_meets(A, B, x, c, grow[c], body, y):
+            near1[n1] = c
+            n1 += 1
+        if _capsule_meets(A, B, y, c, grow[c], body, x):
+            near2[n2] = c
+            n2 += 1
+    best = -np.inf
+    for p in range(n1):
+        c1 = near1[p]
+        for q in range(n2):
+            c2 = near2[q]
+            if not _capsules_meet(A, B, x, c1, y, c2, grow[c1], grow[c2]):
+                continue
+            dist = _segment_distance(A[x, c1, 0], A[x, c1, 1], A[x, c1, 2], B[x, c1, 0], B[x, c1, 1], B[x, c1, 2],
+                                     A[y, c2, 0], A[y, c2, 1], A[y, c2, 2], B[y, c2, 0], B[y, c2, 1], B[y, c2, 2])
+            best = max(best, (rad[c1] + rad[c2]) - dist)
+    return best
 
-    Body ``k``'s frame ``m``: capsule ends ``Ak[m]``, ``Bk[m]`` ``(C, 3)`` and body box
-    ``bodyk[m]`` (:func:`track_capsules`); ``rad``, ``grow`` ``(C,)``.  Only capsule pairs whose
-    boxes meet, each box meeting the other body's, are measured; a frame whose body boxes do
-    not meet, or with no such pair, gets ``-inf``.  Pruning loses nothing above the tolerance:
-    two capsules that overlap by more than ``tol`` (``distance < r_a + r_b - tol``) have meeting
-    boxes -- on every axis their segments' extents are closer than the distance, which is less
-    than the sum of the two growths (``rad - tol / 2`` each) -- and so do either capsule's box
-    and the other body's box.  ``same[m]``: frame ``m`` shows the same two poses as frame
-    ``m - 1`` (both held), so its depth is copied.  Returns ``(M,)``."""
-    M, C = A1.shape[0], A1.shape[1]
-    out = np.full(M, -np.inf)
+
+@njit(cache=True, nogil=True)
+def penetrations(P, row0, nf, idx, w, span, run, a_idx, b_idx, rad, grow, tol):
+    """Every (clock frame, pair of bodies) whose deepest capsule overlap exceeds ``tol``.
+
+    ``P (rows, J, 3)``: the joint positions of all bodies, body ``t`` in rows ``row0[t] ..
+    row0[t] + nf[t] - 1``.  On a common clock of ``M`` frames, body ``t`` is there on clock
+    frames ``span[t, 0] .. span[t, 1]`` (``idx (T, M)``, ``w (T, M)``: the frame before and the
+    weight of the frame after, :func:`choreo.editing._clock_plan`) and runs on ``run[t, 0] ..
+    run[t, 1]``; outside its run it holds its first or last pose (the same ``idx``, ``w``).
+    Frame by frame, each body's capsules are resampled once (not again while it holds a pose)
+    and every pair present is measured (:func:`_pair_depth`) -- except where both hold their
+    poses as on the frame before: the same depth.  Returns ``(clock frame, i, j, depth)``
+    arrays in clock-frame order, then pair order ``i < j``."""
+    T, C, M = len(row0), len(a_idx), idx.shape[1]
+    A = np.empty((T, C, 3))
+    B = np.empty((T, C, 3))
+    body = np.empty((T, 6))
     near1 = np.empty(C, np.int64)
     near2 = np.empty(C, np.int64)
+    state = np.full(T, -1, np.int64)  # -1 absent, 0 running, 1 before its run, 2 after it
+    held = np.zeros(T, np.bool_)  # holds the pose it had on the frame before
+    last = np.full((T, T), -np.inf)
+    cap = 256
+    o_f, o_i, o_j, o_d = (np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64),
+                          np.empty(cap))
+    n = 0
     for m in range(M):
-        if same[m] and m > 0:
-            out[m] = out[m - 1]
-            continue
-        b1, b2 = body1[m], body2[m]
-        if (b1[0] > b2[3] or b2[0] > b1[3] or b1[1] > b2[4] or b2[1] > b1[4]
-                or b1[2] > b2[5] or b2[2] > b1[5]):
-            continue
-        n1 = n2 = 0
-        for c in range(C):  # capsules whose box meets the other body's
-            if _capsule_meets(A1, B1, m, c, grow[c], b2):
-                near1[n1] = c
-                n1 += 1
-            if _capsule_meets(A2, B2, m, c, grow[c], b1):
-                near2[n2] = c
-                n2 += 1
-        best = -np.inf
-        for x in range(n1):
-            c1 = near1[x]
-            for y in range(n2):
-                c2 = near2[y]
-                if not _capsules_meet(A1, B1, A2, B2, m, c1, c2, grow[c1], grow[c2]):
+        for t in range(T):
+            s = -1
+            if span[t, 0] <= m <= span[t, 1]:
+                s = 1 if m < run[t, 0] else (2 if m > run[t, 1] else 0)
+            held[t] = s > 0 and s == state[t]
+            state[t] = s
+            if s >= 0 and not held[t]:
+                _frame_capsules(P, row0[t], nf[t], idx[t, m], w[t, m], a_idx, b_idx, grow, A, B, body, t)
+        for x in range(T):
+            if state[x] < 0:
+                continue
+            for y in range(x + 1, T):
+                if state[y] < 0:
                     continue
-                dist = _segment_distance(A1[m, c1, 0], A1[m, c1, 1], A1[m, c1, 2],
-                                         B1[m, c1, 0], B1[m, c1, 1], B1[m, c1, 2],
-                                         A2[m, c2, 0], A2[m, c2, 1], A2[m, c2, 2],
-                                         B2[m, c2, 0], B2[m, c2, 1], B2[m, c2, 2])
-                best = max(best, (rad[c1] + rad[c2]) - dist)
-        out[m] = best
+                if held[x] and held[y]:
+                    d = last[x, y]
+                else:
+                    d = _pair_depth(A, B, body, x, y, rad, grow, near1, near2)
+                    last[x, y] = d
+                if d > tol:
+                    if n == cap:
+                        cap *= 2
+                        o_f, o_i, o_j, o_d = (_grown(o_f, cap), _grown(o_i, cap), _grown(o_j, cap),
+                                              _grown(o_d, cap))
+                    o_f[n], o_i[n], o_j[n], o_d[n] = m, x, y, d
+                    n += 1
+    return o_f[:n].copy(), o_i[:n].copy(), o_j[:n].copy(), o_d[:n].copy()
+
+
+@njit(cache=True, nogil=True)
+def _grown(a, size):
+    out = np.empty(size, a.dtype)
+    out[:len(a)] = a
     return out
 
 
@@ -663,7 +802,9 @@ def warm_up() -> None:
     _WARM = True
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
-    interface_solve(ab, clear_interface(ab, iface), iface, one, np.array([[0, 3]], i64))
+    l, inv, _ = band_factor(ab, iface)
+    a_ii, blocks, flat = interface_solve(ab, l, inv, iface, one, np.array([[0, 3]], i64))
+    band_solve(l, inv, iface, blocks, flat, np.ones((1, 1)), np.ones(3))
     N = 2
     idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
     for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
@@ -685,9 +826,9 @@ def warm_up() -> None:
     table_y.setflags(write=False)
     place_poses(table_xz, table_y, np.zeros(2, i64), np.zeros(2, i64), pos, np.ones(2, np.complex128),
                 np.zeros(2, np.complex128))
-    ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128))
+    ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128), pos.copy())
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
-    A, B, body = track_capsules(np.zeros((1, 1, 3)), np.zeros(1, i64), np.zeros(1), np.zeros(1, i64),
-                                np.zeros(1, i64), np.ones(1))
-    capsule_depths(A, B, body, A, B, body, np.ones(1), np.ones(1), np.zeros(1, np.bool_))
+    one = np.ones(1, i64)
+    penetrations(np.zeros((1, 1, 3)), np.zeros(2, i64), np.ones(2, i64), np.zeros((2, 1), i64), np.zeros((2, 1)),
+                 np.zeros((2, 2), i64), np.zeros((2, 2), i64), one - 1, one - 1, np.ones(1), np.ones(1), 0.0)
