@@ -513,12 +513,7 @@ class _BandFactor:
             return
         bounds = np.asarray(segments, np.int64).reshape(-1, 2)
         owner = np.searchsorted(bounds[:, 1], iface, side="right")  # segment of each interface unknown
-        a_ii, self.blocks, self.flat = kernels.interface_solve(ab, self.l, self.inv, iface, owner, bounds)
-        wtw = np.zeros((k, k))
-        for st, b, c0, c1, off in self.blocks.tolist():
-            w = self.flat[off:off + (b - st) * (c1 - c0)].reshape(b - st, c1 - c0)
-            wtw[c0:c1, c0:c1] = w.T @ w
-        self.base = a_ii - wtw
+        self.base, self.blocks, self.flat = kernels.interface_solve(ab, self.l, self.inv, iface, owner, bounds)
 
     def scaled(self, a: float) -> _BandFactor:
         """The factor of ``a A`` (``a > 0``): ``sqrt(a) L``, ``sqrt(a) W`` and ``a`` times the base."""

@@ -303,23 +303,24 @@ def band_solve(l, inv, iface, blocks, flat, schur, x):
 
 @njit(cache=True, nogil=True)
 def interface_solve(ab, l, inv, iface, owner, bounds):
-    """``A_II`` and ``W = L_R^-1 A_RI`` for :class:`choreo.editing._BandFactor`.
+    """``W = L_R^-1 A_RI`` and the interface's ``A_II - W^T W`` for :class:`choreo.editing._BandFactor`.
 
     ``ab``: ``A``'s lower band ``(bw + 1, N)``; ``l``, ``inv``: the banded Cholesky factor of
     ``A_RR`` (:func:`band_factor`); ``iface (k,)`` sorted; ``owner (k,)`` the segment of each
     interface unknown (so nondecreasing), ``bounds (S, 2)`` the segments (``A`` is
     block-diagonal over them).  ``W`` is block-diagonal by segment: a segment's interface
     columns are nonzero from the first of them (less the band) to the segment's end.  Returns
-    ``(a_ii (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0,
+    ``(base (k, k), blocks (S', 5), flat)``: per segment with interface unknowns ``[st, end, c0,
     c1, offset]``, its block of ``W`` (rows ``st:end``, columns ``c0:c1``) stored row by row at
-    ``flat[offset:]``; the forward substitution runs on all of a block's columns at once (a
-    column's rows before its band stay zeros)."""
+    ``flat[offset:]``.  The forward substitution runs on a block's columns together, each from
+    its first nonzero row (``A_RI``'s column of unknown ``g`` starts at row ``g - bw``; the
+    rows above stay zeros); ``W^T W`` by BLAS."""
     bw, k = ab.shape[0] - 1, len(iface)
-    a_ii = np.zeros((k, k))
+    base = np.zeros((k, k))
     for c in range(k):
         for c2 in range(max(0, c - bw), min(k, c + bw + 1)):
             if abs(iface[c2] - iface[c]) <= bw:
-                a_ii[c2, c] = _band_at(ab, iface[c2], iface[c])
+                base[c2, c] = _band_at(ab, iface[c2], iface[c])
     n_seg = 0
     for c in range(k):
         if c == 0 or owner[c] != owner[c - 1]:
@@ -339,16 +340,27 @@ def interface_solve(ab, l, inv, iface, owner, bounds):
     flat = np.zeros(size)
     for q in range(n_seg):
         st, end, c0, c1, off = blocks[q]
-        nc = c1 - c0
-        y = flat[off:off + (end - st) * nc].reshape(end - st, nc)  # rows st:end, row-major
+        nc, rows = c1 - c0, end - st
+        y = flat[off:off + rows * nc].reshape(rows, nc)  # rows st:end, row-major
         for c in range(c0, c1):  # A_RI's columns: A[i, g] on the rows i near g that are off the interface
             g = iface[c]
             for i in range(max(st, g - bw), min(end, g + bw + 1)):
                 y[i - st, c - c0] = _band_at(ab, i, g)
             for c2 in range(max(c0, c - bw), min(c1, c + bw + 1)):
                 y[iface[c2] - st, c - c0] = 0.0
-        _band_forward(l[st:end], inv[st:end], y, 0, end - st)
-    return a_ii, blocks, flat
+        on = 0  # columns 0 .. on - 1 have reached their first nonzero row
+        for j in range(rows):  # forward substitution L y = A_RI
+            while on < nc and iface[c0 + on] - bw - st <= j:
+                on += 1
+            r = inv[st + j]
+            for c in range(on):
+                y[j, c] *= r
+            for d in range(1, min(bw, rows - 1 - j) + 1):
+                ld = l[st + j, d]
+                for c in range(on):
+                    y[j + d, c] -= y[j, c] * ld
+        base[c0:c1, c0:c1] -= np.dot(y.T, y)
+    return base, blocks, flat
 
 
 @njit(cache=True, nogil=True)
@@ -604,9 +616,10 @@ def planted_slides(p0, t0, p1, t1, feet, planted_speed, planted_height):
         dt0, dt1 = t0[f + 1] - t0[f], t1[f + 1] - t1[f]
         for q in range(nf):
             j = feet[q]
-            v0 = math.hypot(p0[f + 1, j, 0] - p0[f, j, 0], p0[f + 1, j, 2] - p0[f, j, 2]) / dt0
-            if v0 < planted_speed and p0[f, j, 1] <= low[q] + planted_height:
-                out[n] = math.hypot(p1[f + 1, j, 0] - p1[f, j, 0], p1[f + 1, j, 2] - p1[f, j, 2]) / dt1
+            dx, dz = p0[f + 1, j, 0] - p0[f, j, 0], p0[f + 1, j, 2] - p0[f, j, 2]
+            if math.sqrt(dx * dx + dz * dz) / dt0 < planted_speed and p0[f, j, 1] <= low[q] + planted_height:
+                ex, ez = p1[f + 1, j, 0] - p1[f, j, 0], p1[f + 1, j, 2] - p1[f, j, 2]
+                out[n] = math.sqrt(ex * ex + ez * ez) / dt1  # (hypot's care with overflow is three times slower)
                 n += 1
     return out[:n]
 
@@ -803,7 +816,7 @@ def warm_up() -> None:
     i64 = np.int64
     ab, iface, one = np.ones((2, 3)), np.array([1], i64), np.zeros(1, i64)
     l, inv, _ = band_factor(ab, iface)
-    a_ii, blocks, flat = interface_solve(ab, l, inv, iface, one, np.array([[0, 3]], i64))
+    base, blocks, flat = interface_solve(ab, l, inv, iface, one, np.array([[0, 3]], i64))
     band_solve(l, inv, iface, blocks, flat, np.ones((1, 1)), np.ones(3))
     N = 2
     idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
