@@ -767,6 +767,7 @@ class _Spatial:
         self._qf: _BandFactor | None = None
         self._p_solver: _Banded | None = None
         self._pp_factor: _BandFactor | None = None  # positions-only Gauss-Newton (see _project)
+        self._rot: tuple[np.ndarray, np.ndarray] | None = None  # (theta, exp(i (theta - theta0))) of the last residual
 
     # -- the two linear stages
     def headings(self) -> np.ndarray:
@@ -819,10 +820,12 @@ class _Spatial:
         """
         cfg, con, lay = self.cfg, self.con, self.layout
         n = lay.n
+        if self._rot is None or not np.array_equal(self._rot[0], theta):  # line searches repeat a theta
+            self._rot = (theta.copy(), kernels.rotations(theta, self.theta0))
         within, grad, band, h = kernels.spatial_within(
             theta, p, self.theta0, self.p0, self.L0t, self.L0p, lay.interior,
             self.sv if self.sv is not None else _NO_STEPS, self.V0p, float(cfg.laplacian),
-            float(cfg.angle_weight), float(cfg.anchor), jacobian, jacobian and gram, self._gram0)
+            float(cfg.angle_weight), float(cfg.anchor), jacobian, jacobian and gram, self._gram0, self._rot[1])
         gi, gj, e = con.gi, con.gj, con.e8
         s6a = np.sqrt(cfg.eq6_angle) * self.sw
         s6p = np.sqrt(cfg.eq6_position) * self.sw

@@ -21,8 +21,8 @@ interface solves; edits agree with the all-numpy editor to 1e-10 m).
   :class:`choreo.editing._BandFactor`, :class:`choreo.editing._Banded`): band Cholesky and
   triangular solves with the pivots' reciprocals (faster here than LAPACK's ``pbtrf`` and
   ``tbtrs``, whose per-column calls dominate at a band of 2-6).
-* :func:`spatial_within`: the editor's spatial energy over the rows of single tracks, with its
-  gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
+* :func:`spatial_within`, :func:`rotations`: the editor's spatial energy over the rows of single
+  tracks, with its gradient and Gauss-Newton band (:meth:`choreo.editing._Spatial.residual`).
 * :func:`forward_positions`, :func:`qmul`, :func:`fade`, :func:`place_poses`: forward kinematics,
   the offset blending and the world positions of assembly (:mod:`choreo.skeleton`,
   :mod:`choreo.graph`).
@@ -364,7 +364,17 @@ def interface_solve(ab, l, inv, iface, owner, bounds):
 
 
 @njit(cache=True, nogil=True)
-def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, anchor, jacobian, gram, gram0):
+def rotations(theta, theta0):
+    """``exp(i (theta - theta0))`` ``(n,)``, for :func:`spatial_within`."""
+    out = np.empty(len(theta), np.complex128)
+    for f in range(len(theta)):
+        d = theta[f] - theta0[f]
+        out[f] = complex(math.cos(d), math.sin(d))
+    return out
+
+
+@njit(cache=True, nogil=True)
+def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, anchor, jacobian, gram, gram0, rot):
     """The rows of single tracks of the editor's spatial energy (:meth:`choreo.editing._Spatial.residual`).
 
     Unknowns per frame: heading ``theta`` and floor position ``p = z + i x`` (``n`` frames of all
@@ -373,7 +383,8 @@ def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, a
     ``sqrt(lap) ((D2 p)_q - exp(i dtheta_g) L0p_q)`` (real and imaginary); anchors
     ``sqrt(anchor aw) dtheta``, ``sqrt(anchor) (p - p0)``; with step weights ``sv (n - 1,)``
     (empty: none) step rows ``sqrt(aw) sv_k (dtheta_{k+1} - dtheta_k)`` and
-    ``sv_k (p_{k+1} - p_k - exp(i dtheta_k) V0p_k)``.  Returns ``(cost, grad, band, h)``: the
+    ``sv_k (p_{k+1} - p_k - exp(i dtheta_k) V0p_k)``; ``rot`` holds ``exp(i dtheta)``
+    (:func:`rotations`).  Returns ``(cost, grad, band, h)``: the
     rows' sum of squares; with ``jacobian`` their ``J^T r`` ``(3 n,)`` (interleaved ``theta, z,
     x``) and the diagonal second-order term ``h (n,)`` (``sum r d^2 r / d theta^2``), else
     empty; with ``gram`` too, the lower band ``(7, 3 n)`` of ``J^T J``: ``gram0`` (its constant
@@ -387,7 +398,7 @@ def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, a
     band = gram0.copy() if (jacobian and gram) else np.zeros((7, 0))
     for q in range(m):  # Laplacian rows
         g = interior[q]
-        w = complex(math.cos(theta[g] - theta0[g]), math.sin(theta[g] - theta0[g])) * L0p[q]
+        w = rot[g] * L0p[q]
         lp = ((p[g - 1] - 2.0 * p[g]) + p[g + 1]) - w
         ra = sl * sa * (((theta[g - 1] - 2.0 * theta[g]) + theta[g + 1]) - L0t[q])
         rr, ri = sl * lp.real, sl * lp.imag
@@ -422,7 +433,7 @@ def spatial_within(theta, p, theta0, p0, L0t, L0p, interior, sv, V0p, lap, aw, a
         for k in range(n - 1):  # step rows
             s = sv[k]
             dk = theta[k] - theta0[k]
-            wv = complex(math.cos(dk), math.sin(dk)) * V0p[k]
+            wv = rot[k] * V0p[k]
             lv = (p[k + 1] - p[k]) - wv
             rvt = sa * s * ((theta[k + 1] - theta0[k + 1]) - dk)
             rvr, rvi = s * lv.real, s * lv.imag
@@ -829,7 +840,7 @@ def warm_up() -> None:
     th, c = np.zeros(3), np.zeros(3, np.complex128)
     for jac, gram in ((False, False), (True, False), (True, True)):
         spatial_within(th, c, th, c, th[:1], c[:1], np.ones(1, i64), np.ones(2), c[:2], 1.0, 1.0, 1.0, jac, gram,
-                       np.zeros((7, 9)))
+                       np.zeros((7, 9)), rotations(th, th))
     pos, t, rot = np.zeros((2, 2, 3)), np.arange(2.0), np.zeros((2, 2, 4))
     forward_positions(np.ones(1, i64), np.zeros(2, i64), np.zeros(2, np.bool_), rot, pos)
     fade(rot, t, np.zeros(2, i64), rot.copy(), np.arange(2))

@@ -1980,10 +1980,14 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
         return
     import multiprocessing
 
-    # blocks of a few candidates (each a few tens of ms): the last ones leave a worker idle for at
-    # most one block, and a block's records reach the parent (and the progress bar) together
-    size = max(1, min(8, -(-n // (4 * w))))
-    blocks = [(a, min(n, a + size)) for a in range(0, n, size)]
+    # blocks of a few candidates (each a few tens of ms), a block's records reaching the parent
+    # (and the progress bar) together; smaller towards the end, so that no worker idles long
+    # while another finishes its last block
+    blocks, a = [], 0
+    while a < n:
+        size = max(1, min(8, -(-(n - a) // (4 * w))))
+        blocks.append((a, a + size))
+        a += size
     _WORKER_CONTEXT = ctx
     try:
         with multiprocessing.get_context("fork").Pool(w) as pool:
