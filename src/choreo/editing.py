@@ -768,6 +768,18 @@ class _Spatial:
         self._p_solver: _Banded | None = None
         self._pp_factor: _BandFactor | None = None  # positions-only Gauss-Newton (see _project)
         self._rot: tuple[np.ndarray, np.ndarray] | None = None  # (theta, exp(i (theta - theta0))) of the last residual
+        # the interaction rows' weights and their Jacobian's rows and columns (residual): Eq. 6
+        # angle, translation real and imaginary, then Eq. 8 (six entries a row)
+        gi, gj, e = con.gi, con.gj, con.e8
+        nc, ic = len(gi), np.arange(len(gi))
+        rows = [ic, ic, ic + nc, ic + nc, ic + nc, ic + 2 * nc, ic + 2 * nc, ic + 2 * nc]
+        cols = [3 * gj, 3 * gi, 3 * gj + 1, 3 * gi + 1, 3 * gi, 3 * gj + 2, 3 * gi + 2, 3 * gi]
+        if len(e):
+            ge, he = gi[e], gj[e]
+            rows += [np.arange(len(e)) + 3 * nc] * 6
+            cols += [3 * ge + 1, 3 * ge + 2, 3 * ge, 3 * he + 1, 3 * he + 2, 3 * he]
+        self._coupling = (np.sqrt(cfg.eq6_angle) * self.sw, np.sqrt(cfg.eq6_position) * self.sw,
+                          np.sqrt(cfg.eq8_distance) * self.sw[e], np.concatenate(rows), np.concatenate(cols))
 
     # -- the two linear stages
     def headings(self) -> np.ndarray:
@@ -827,9 +839,7 @@ class _Spatial:
             self.sv if self.sv is not None else _NO_STEPS, self.V0p, float(cfg.laplacian),
             float(cfg.angle_weight), float(cfg.anchor), jacobian, jacobian and gram, self._gram0, self._rot[1])
         gi, gj, e = con.gi, con.gj, con.e8
-        s6a = np.sqrt(cfg.eq6_angle) * self.sw
-        s6p = np.sqrt(cfg.eq6_position) * self.sw
-        s8 = np.sqrt(cfg.eq8_distance) * self.sw[e]
+        s6a, s6p, s8, rows, cols = self._coupling
         v = np.exp(1j * theta[gi]) * con.t_p
         e6p = p[gj] - p[gi] - v
         parts = [s6a * wrap_angle(theta[gj] - theta[gi] - con.t_theta), s6p * e6p.real, s6p * e6p.imag]
@@ -839,20 +849,12 @@ class _Spatial:
         r_c = np.concatenate(parts)
         if not jacobian:
             return within, r_c, None
-        nc = len(gi)
-        ic = np.arange(nc)
-        rows = [ic, ic, ic + nc, ic + nc, ic + nc, ic + 2 * nc, ic + 2 * nc, ic + 2 * nc]
-        cols = [3 * gj, 3 * gi, 3 * gj + 1, 3 * gi + 1, 3 * gi, 3 * gj + 2, 3 * gi + 2, 3 * gi]
         vals = [s6a, -s6a, s6p, -s6p, s6p * v.imag, s6p, -s6p, -s6p * v.real]
         if len(e):
-            i8 = np.arange(len(e)) + 3 * nc
             f = s8 / np.maximum(norm, 1e-9)
-            ge, he = gi[e], gj[e]
-            rows += [i8] * 6
-            cols += [3 * ge + 1, 3 * ge + 2, 3 * ge, 3 * he + 1, 3 * he + 2, 3 * he]
             vals += [f * u.real, f * u.imag, f * np.real(np.conj(u) * 1j * wi),
                      -f * u.real, -f * u.imag, -f * np.real(np.conj(u) * 1j * wj)]
-        j_c = _Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(r_c))
+        j_c = _Rows(rows, cols, np.concatenate(vals), len(r_c))
         grad += j_c.tdot(r_c, 3 * n)
         # Eq. 6 translation is nonlinear in theta too (diagonal): its second-order term
         np.add.at(h, gi, s6p**2 * np.real(np.conj(e6p) * v))
