@@ -2,9 +2,10 @@
 
 The reference below is the sampler written straightforwardly: each step's CSR recomputed from
 the current masks, every path gathered from the whole transition table's packs, every node
-row gathered on its own, the winner's closure composed with numpy scalars.  The fast sampler
-must consume the same random numbers and make the same choices, sample for sample: on real
-scenes, select_motions gives the same Selection with either.
+row gathered on its own, the samples' walks composed with numpy (products rounded term by term,
+:func:`cmul`), the winner's closure with numpy scalars.  The fast sampler must consume the same
+random numbers and make the same choices, sample for sample: on real scenes, select_motions
+gives the same Selection with either.
 """
 
 from __future__ import annotations
@@ -18,6 +19,17 @@ from choreo import synthesis as syn
 from choreo.synthesis import SynthesisConfig, pruned_cascade, select_motions
 
 from test_synthesis import SCENES, _scene
+
+
+def cmul(a, b):
+    """Complex64 products ``a * b`` from their real and imaginary parts, each product and sum
+    rounded on its own (numpy's vectorized complex multiply fuses them on CPUs that can, the
+    compiled sampler does not)."""
+    a, b = np.broadcast_arrays(np.asarray(a, np.complex64), np.asarray(b, np.complex64))
+    out = np.empty(a.shape, np.complex64)
+    out.real = a.real * b.real - a.imag * b.imag
+    out.imag = a.real * b.imag + a.imag * b.real
+    return out
 
 
 def reference_walk_closure(cascade, walk, choice, path, config):
@@ -83,13 +95,13 @@ def reference_sample_cycle(cascade, ci, choice, path, masks, rng, N, config, tim
             chosen_p[e] = int(path[e])
         pe = np.clip(np.asarray(chosen_p[e]), 0, len(cascade.path_steps) - 1)  # like np.take(..., mode="clip")
         P = cascade.path_rows(pe.reshape(-1), st.forward).reshape(pe.shape + (3,))
-        Rp += Rr * P[..., 1]
-        Rr *= P[..., 0]
-        Rt += P[..., 2].real
+        Rp = Rp + cmul(Rr, P[..., 1])
+        Rr = cmul(Rr, P[..., 0])
+        Rt = Rt + P[..., 2].real
         nr, npp, nt = node_rows[i]
-        Rp += Rr * np.take(npp, k[y])
-        Rr *= np.take(nr, k[y])
-        Rt += np.take(nt, k[y])
+        Rp = Rp + cmul(Rr, np.take(npp, k[y]))
+        Rr = cmul(Rr, np.take(nr, k[y]))
+        Rt = Rt + np.take(nt, k[y])
     xi = syn._score(config, Rr, Rp, Rt)
     n_valid = N
     if valid is not None:

@@ -12,9 +12,8 @@ complex multiply uses fused multiply-adds on CPUs that have them; edited and wor
 move by <= 1e-15 m) and loops that sum in another order (the editor's single-track rows and the
 interface solves; edits agree with the all-numpy editor to 1e-10 m).
 
-* :func:`draw_entries`, :func:`draw_paths`: motion selection's draws and gathers, one walk step
-  for all samples (:func:`choreo.synthesis._sample_cycle`); the compositions stay numpy, so the
-  sampler's choices stay those of its plain numpy reference, bit for bit.
+* :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
+  gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`).
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
   :func:`band_solve`: band Gram matrices, and the block Cholesky factorization of the editor's
   banded systems with its solves (:class:`choreo.editing._BandGram`,
@@ -108,6 +107,41 @@ def draw_paths(pairs, u, edge_rows, g_r, g_p, g_t, j):
     for n in range(len(pairs)):
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _compose(r, p, t, gr, gp, gt, nr, np_, nt):
+    """``(r, p, t) o (gr, gp, gt) o (nr, np_, nt)`` (a value in, a value out: loops over it vectorize)."""
+    p = p + r * gp
+    r = r * gr
+    return r * nr, p + r * np_, (t + gt) + nt
+
+
+@njit(cache=True, nogil=True)
+def compose_step(Rr, Rp, Rt, gr, gp, gt, nr, np_, nt):
+    """One walk step of motion selection for every sample ``n``, in place: the walk so far
+    ``(Rr, Rp, Rt)[n]`` (rotation, offset complex64, time float32), then the step's path
+    ``(gr, gp, gt)``, then the node it arrives at ``(nr, np_, nt)`` -- each per sample or one
+    for all (length 1).  ``R o (r, p, t) = (R.r r, R.p + R.r p, R.t + t)``; complex products as
+    numba computes them (no fused multiply-adds, unlike numpy's vectorized ones, so the same on
+    every CPU).  A loop for each case of per-sample and shared transforms (a loop that picks its
+    index by case, or writes through a helper, does not vectorize)."""
+    N = len(Rr)
+    if len(gr) > 1 and len(nr) > 1:
+        for n in range(N):
+            Rr[n], Rp[n], Rt[n] = _compose(Rr[n], Rp[n], Rt[n], gr[n], gp[n], gt[n], nr[n], np_[n], nt[n])
+    elif len(gr) > 1:
+        r1, p1, t1 = nr[0], np_[0], nt[0]
+        for n in range(N):
+            Rr[n], Rp[n], Rt[n] = _compose(Rr[n], Rp[n], Rt[n], gr[n], gp[n], gt[n], r1, p1, t1)
+    elif len(nr) > 1:
+        r0, p0, t0 = gr[0], gp[0], gt[0]
+        for n in range(N):
+            Rr[n], Rp[n], Rt[n] = _compose(Rr[n], Rp[n], Rt[n], r0, p0, t0, nr[n], np_[n], nt[n])
+    else:
+        r0, p0, t0, r1, p1, t1 = gr[0], gp[0], gt[0], nr[0], np_[0], nt[0]
+        for n in range(N):
+            Rr[n], Rp[n], Rt[n] = _compose(Rr[n], Rp[n], Rt[n], r0, p0, t0, r1, p1, t1)
 
 
 # --------------------------------------------------------------------------- banded solves
@@ -831,6 +865,8 @@ def warm_up() -> None:
     band_solve(l, inv, iface, blocks, flat, np.ones((1, 1)), np.ones(3))
     N = 2
     idx, c, f = np.empty(N, i64), np.empty(N, np.complex64), np.empty(N, np.float32)
+    compose_step(c.copy(), c.copy(), f.copy(), c, c, f, c[:1], c[:1], f[:1])
+    compose_step(c.copy(), c.copy(), f.copy(), c[:1], c[:1], f[:1], c, c, f)
     for edge in (np.zeros(1, XFORM), np.zeros(0, XFORM)):
         draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
                      np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())

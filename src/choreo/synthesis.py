@@ -1068,7 +1068,6 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
         Rr, Rp, Rt = take(first[0], ks), take(first[1], ks), take(first[2], ks)  # new arrays
     else:
         Rr, Rp, Rt = (np.full(N, f[ks], f.dtype) for f in first)
-    tmp = np.empty(N, np.complex64)
     for i, st in enumerate(steps):
         x, y, e = st.node_from, st.node_to, st.edge
         free_e = e in free_edges
@@ -1108,14 +1107,10 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                                    _edge_rows(cascade, e, st.forward).rows, *G, j)
                 chosen_p[e] = (pr["lo"], None, j)
         if G is None:  # a decided edge: its one path
-            P = cascade.path_rows(np.array([int(path[e])]), st.forward)[0]
-            G = P[0], P[1], P[2].real
-        Rp += np.multiply(Rr, G[1], out=tmp)
-        Rr *= G[0]
-        Rt += G[2]
-        Rp += np.multiply(Rr, nd[1], out=tmp)
-        Rr *= nd[0]
-        Rt += nd[2]
+            P = cascade.path_rows(np.array([int(path[e])]), st.forward)
+            G = P[:, 0], P[:, 1], P[:, 2].real
+        c = np.ascontiguousarray  # (one transform for all samples: length 1)
+        kernels.compose_step(Rr, Rp, Rt, *(c(np.atleast_1d(a)) for a in G), *(c(np.atleast_1d(a)) for a in nd))
     xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
