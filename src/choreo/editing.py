@@ -71,8 +71,8 @@ sparse LU and, with no sparse matrices built per iteration, the editor 2-3 times
    solution).  After each step the positions are re-solved for the new headings (exactly
    without Eq. 8 rows, by one Gauss-Newton step in the positions with them), then a
    backtracking line search.  Steps reuse the last factorization while it keeps its promise
-   (chord steps); iteration stops when a step gains less than ``gauss_newton_tolerance`` of
-   the energy.  Steps 1-2 alone (``gauss_newton_iterations = 0``) ignore how a heading change
+   (chord steps); iteration stops when a step gains, or its model (a chord step's: the last
+   factorization's) promises, less than ``gauss_newton_tolerance`` of the energy.  Steps 1-2 alone (``gauss_newton_iterations = 0``) ignore how a heading change
    of ``i`` swings ``j``'s required place (by ``|T_p|`` per radian) and how Eq. 8 parts move;
    on scenes with partners about 1 m apart their energy is 15-20 % above the optimum.
 
@@ -926,7 +926,7 @@ class _Spatial:
                 if not (np.isfinite(step).all() and step @ grad < 0):
                     continue
                 predicted = -float(step @ grad)  # decrease of r.r the quadratic model promises
-                if fresh and not predicted > tol * costs[-1]:
+                if not predicted > tol * costs[-1]:  # (a chord step's model is the last point's)
                     converged = True
                     break
                 # a trust region of sorts: an edit never needs more than this in one step, and a
