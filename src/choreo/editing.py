@@ -999,8 +999,8 @@ class _Temporal:
             k = np.arange(n - 1)
             frames = np.concatenate([frames, np.column_stack([k, k + 1, k + 1])])
             vals = np.concatenate([vals, np.column_stack([-sr, sr, np.zeros(n - 1)])])
-        #: lower band ``(3, n)`` of their normal matrix, anchor included: ``M`` of :meth:`_m`
-        #: without ``C^T C``, and reduced to groups in :meth:`_eqp`
+        #: lower band ``(3, n)`` of their normal matrix, anchor included: ``M`` without ``C^T C``
+        #: (:func:`choreo.kernels.time_m`), reduced to groups in :meth:`_eqp`
         self._band = _BandGram(frames, n, 2)(vals)
         self._band[0] += cfg.time_anchor
         s = np.sqrt(cfg.eq7_time * con.weight)
@@ -1008,74 +1008,55 @@ class _Temporal:
         self.rhs = self.c.tdot(-s * (t0[con.gi] - t0[con.gj]), n)  # rows s (d_i - d_j) = -s (t~_i - t~_j)
         links = layout.links
         self.lo = cfg.min_step - (t0[links + 1] - t0[links])  # (n_links,) <= 0 for feasible nominal times
+        self._track_end = (layout.starts + layout.sizes)[layout.owner].astype(np.int64)  # one past each frame's track
         self.info: dict[str, Any] = {}
 
-    def _m(self, d: np.ndarray) -> np.ndarray:
-        """The normal matrix ``time_laplacian D2^T D2 + D1^T S^2 D1 + time_anchor I + C^T C`` times ``d``."""
-        mb = self._band
-        out = mb[0] * d + self.c.tdot(self.c.dot(d), self.layout.n)
-        for e in (1, 2):  # the band's off-diagonals, both triangles
-            out[e:] += mb[e, :-e] * d[:-e]
-            out[:-e] += mb[e, :-e] * d[e:]
-        return out
+    def _args(self) -> tuple:
+        """The problem as :func:`choreo.kernels.time_eqp` and its kin take it."""
+        c = self.c
+        return (self._band, c.rows.astype(np.int64), c.cols.astype(np.int64), c.vals.astype(float), int(c.count),
+                self.rhs)
 
     def steps(self, d: np.ndarray) -> np.ndarray:
         lk = self.layout.links
         return d[lk + 1] - d[lk]
 
     def _eqp(self, active: np.ndarray) -> np.ndarray:
-        """Minimizer with the links in ``active`` held at their bound (eliminated: joined frames move together).
+        """Minimizer with the links in ``active`` held at their bound (eliminated: joined frames
+        move together; :func:`choreo.kernels.time_eqp`).
 
         Joined frames form groups of consecutive frames of one track, so the reduced matrix is
         still banded (a Laplacian row spans at most three consecutive groups)."""
         lay = self.layout
-        n, lk = lay.n, lay.links
-        joined = np.zeros(n, bool)
-        joined[lk[active] + 1] = True
-        group = np.cumsum(~joined) - 1
-        inc = np.zeros(n)
-        inc[lk[active] + 1] = self.lo[active]
-        cum = np.cumsum(inc)
-        first = np.flatnonzero(~joined)
-        offset = cum - cum[first[group]]
-        k = len(first)
-        # Z^T M Z from M's band: entry (c + e, c) joins groups (group[c + e], group[c]), at most
-        # e apart; within one group it lands on the diagonal twice (both triangles)
-        ab = kernels.group_band(self._band, group, k)
-        bounds = np.append(group[lay.starts], k)  # each track's first group (a first frame is never joined)
-        solver = _Banded(ab, self.c.remap(group), list(zip(bounds[:-1], bounds[1:])))  # C Z
-        rhs = np.bincount(group, weights=self.rhs - self._m(offset), minlength=k)  # Z^T (...)
-        return solver.solve(rhs)[group] + offset
+        d, ok = kernels.time_eqp(*self._args(), self.lo, lay.links.astype(np.int64), lay.starts.astype(np.int64),
+                                 np.asarray(active, np.bool_))
+        if not ok:
+            raise np.linalg.LinAlgError("time warp: a reduced matrix is not positive definite")
+        return d
 
     def _multipliers(self, d: np.ndarray) -> np.ndarray:
         """``d f / d h`` per link (``h`` the increments; ``f`` the energy): the bound multipliers at a solution."""
-        grad = 2.0 * (self._m(d) - self.rhs)
-        suffix = np.cumsum(grad[::-1])[::-1]  # suffix[m] = sum_{m' >= m} grad
         lay = self.layout
-        end = lay.starts + lay.sizes  # one past each track's last frame
-        tail = np.append(suffix, 0.0)[end[lay.owner]]
-        within = suffix - tail  # sum over m' >= m in the same track
-        return within[lay.links + 1]
+        return kernels.time_multipliers(*self._args(), lay.links.astype(np.int64), self._track_end, d)
 
     def solve(self) -> np.ndarray:
         cfg = self.cfg
         if not np.any(self.rhs):
             self.info = {"time_method": "none", "time_active": 0, "time_iterations": 0}
             return self.t0.copy()
-        tol = 1e-12
-        d = self._eqp(np.zeros(len(self.lo), bool))
-        if np.all(self.steps(d) >= self.lo - tol):
+        lay = self.layout
+        # primal-dual active set (compiled: the unconstrained solve, then the iterations)
+        d, status, held, its = kernels.time_pdas(*self._args(), self.lo, lay.links.astype(np.int64),
+                                                 lay.starts.astype(np.int64), self._track_end,
+                                                 int(cfg.time_pdas_iterations), 1e-12)
+        if status < 0:
+            raise np.linalg.LinAlgError("time warp: a reduced matrix is not positive definite")
+        if status == 0:
             self.info = {"time_method": "unconstrained", "time_active": 0, "time_iterations": 1}
             return self.t0 + d
-        active = self.steps(d) < self.lo
-        for it in range(cfg.time_pdas_iterations):
-            d = self._eqp(active)
-            lam = self._multipliers(d)
-            new = (active & (lam > 0)) | (~active & (self.steps(d) < self.lo - tol))
-            if np.array_equal(new, active):
-                self.info = {"time_method": "pdas", "time_active": int(active.sum()), "time_iterations": it + 1}
-                return self.t0 + d
-            active = new
+        if status == 1:
+            self.info = {"time_method": "pdas", "time_active": int(held), "time_iterations": int(its)}
+            return self.t0 + d
         return self.t0 + self._primal()
 
     def _primal(self) -> np.ndarray:

@@ -397,6 +397,177 @@ def interface_solve(ab, l, inv, iface, owner, bounds):
     return base, blocks, flat
 
 
+# --------------------------------------------------------------------------- the time warp
+
+
+@njit(cache=True, nogil=True)
+def time_m(band, crow, ccol, cval, ccount, d):
+    """The time warp's normal matrix times ``d``: the symmetric band ``band (3, n)`` (lower
+    storage) plus ``C^T C`` for the coupling rows ``C`` (``cval[e]`` at ``(crow[e], ccol[e])``,
+    ``ccount`` rows), summed in the order of :meth:`choreo.editing._Temporal` 's numpy original
+    (the same bits)."""
+    n = len(d)
+    cd = np.zeros(ccount)
+    for e in range(len(crow)):
+        cd[crow[e]] += cval[e] * d[ccol[e]]
+    out = np.zeros(n)
+    for e in range(len(crow)):
+        out[ccol[e]] += cval[e] * cd[crow[e]]
+    for i in range(n):
+        out[i] = band[0, i] * d[i] + out[i]
+    for e in (1, 2):  # the off-diagonals, both triangles
+        for i in range(e, n):
+            out[i] += band[e, i - e] * d[i - e]
+        for i in range(n - e):
+            out[i] += band[e, i] * d[i + e]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _cholesky_upper(a):
+    """``U`` (upper, ``U^T U = a``) of a small dense SPD matrix, and whether every pivot was
+    positive (not NaN)."""
+    k = a.shape[0]
+    u = np.zeros((k, k))
+    for j in range(k):
+        s = a[j, j]
+        for e in range(j):
+            s -= u[e, j] * u[e, j]
+        if not s > 0.0:
+            return u, False
+        u[j, j] = math.sqrt(s)
+        for i in range(j + 1, k):
+            t = a[j, i]
+            for e in range(j):
+                t -= u[e, j] * u[e, i]
+            u[j, i] = t / u[j, j]
+    return u, True
+
+
+@njit(cache=True, nogil=True)
+def time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active):
+    """The time warp's minimizer with the links ``active`` held at their bounds ``lo`` (a link
+    ``a`` joins frames ``links[a]`` and ``links[a] + 1``; :meth:`choreo.editing._Temporal._eqp`).
+
+    Held links join frames into groups of consecutive frames of one track; the reduced matrix
+    ``Z^T M Z`` is still banded (:func:`group_band`), the coupling rows on the groups form the
+    interface of a block Cholesky factorization (:func:`band_factor`, :func:`interface_solve`,
+    the Schur complement's own Cholesky, :func:`band_solve`).  ``starts``: each track's first
+    frame (never joined).  Returns ``(d (n,), ok)``; ``ok`` is False when a matrix was not
+    positive definite."""
+    n, L = len(rhs), len(links)
+    joined = np.zeros(n, np.bool_)
+    inc = np.zeros(n)
+    for a in range(L):
+        if active[a]:
+            joined[links[a] + 1] = True
+            inc[links[a] + 1] = lo[a]
+    group = np.empty(n, np.int64)
+    offset = np.empty(n)
+    g, cum, base_cum = -1, 0.0, 0.0
+    for i in range(n):
+        cum += inc[i]
+        if not joined[i]:
+            g += 1
+            base_cum = cum
+        group[i] = g
+        offset[i] = cum - base_cum
+    k = g + 1
+    ab = group_band(band, group, k)
+    S = len(starts)
+    bounds = np.empty((S, 2), np.int64)
+    for s in range(S):
+        bounds[s, 0] = group[starts[s]]
+        bounds[s, 1] = group[starts[s + 1]] if s + 1 < S else k
+    ucol = np.empty(len(ccol), np.int64)
+    for e in range(len(ccol)):
+        ucol[e] = group[ccol[e]]
+    iface = np.unique(ucol)
+    owner = np.searchsorted(bounds[:, 1], iface, side="right")
+    d = np.zeros(n)
+    l, inv, info = band_factor(ab, iface)
+    if info != 0:
+        return d, False
+    schur = np.zeros((0, 0))
+    blocks, flat = np.zeros((0, 5), np.int64), np.zeros(0)
+    if len(iface):
+        base, blocks, flat = interface_solve(ab, l, inv, iface, owner, bounds)
+        at = np.searchsorted(iface, ucol)
+        uu = np.zeros((ccount, len(iface)))
+        for e in range(len(ucol)):
+            uu[crow[e], at[e]] += cval[e]
+        schur, ok = _cholesky_upper(base + np.dot(uu.T, uu))
+        if not ok:
+            return d, False
+    r = rhs - time_m(band, crow, ccol, cval, ccount, offset)
+    x = np.zeros(k)
+    for i in range(n):
+        x[group[i]] += r[i]
+    band_solve(l, inv, iface, blocks, flat, schur, x)
+    for i in range(n):
+        d[i] = x[group[i]] + offset[i]
+    return d, True
+
+
+@njit(cache=True, nogil=True)
+def time_multipliers(band, crow, ccol, cval, ccount, rhs, links, track_end, d):
+    """``d f / d h`` per link at ``d`` (``h`` the increments, ``f`` the time warp's energy): the
+    bounds' multipliers at a solution; ``track_end (n,)`` one past the last frame of each
+    frame's track."""
+    n = len(d)
+    grad = 2.0 * (time_m(band, crow, ccol, cval, ccount, d) - rhs)
+    suffix = np.zeros(n + 1)  # suffix[m] = sum over m' >= m of grad
+    s = 0.0
+    for i in range(n - 1, -1, -1):
+        s += grad[i]
+        suffix[i] = s
+    out = np.empty(len(links))
+    for a in range(len(links)):
+        f = links[a] + 1
+        out[a] = suffix[f] - suffix[track_end[f]]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def time_pdas(band, crow, ccol, cval, ccount, rhs, lo, links, starts, track_end, iterations, tol):
+    """The time warp by a primal-dual active-set method (:meth:`choreo.editing._Temporal.solve`):
+    the unconstrained minimizer, then with the links whose steps fall below their bounds held
+    there, updated from the multipliers and the steps until the set repeats.  Returns ``(d,
+    status, held, iterations)``: status 0 unconstrained, 1 converged, 2 not within
+    ``iterations``, -1 a matrix not positive definite."""
+    L = len(links)
+    active = np.zeros(L, np.bool_)
+    d, ok = time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active)
+    if not ok:
+        return d, -1, 0, 0
+    feasible = True
+    for a in range(L):
+        h = d[links[a] + 1] - d[links[a]]
+        active[a] = h < lo[a]
+        if h < lo[a] - tol:
+            feasible = False
+    if feasible:
+        return d, 0, 0, 1
+    new = np.empty(L, np.bool_)
+    for it in range(iterations):
+        d, ok = time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active)
+        if not ok:
+            return d, -1, 0, it + 1
+        lam = time_multipliers(band, crow, ccol, cval, ccount, rhs, links, track_end, d)
+        same = True
+        held = 0
+        for a in range(L):
+            h = d[links[a] + 1] - d[links[a]]
+            new[a] = (active[a] and lam[a] > 0) or (not active[a] and h < lo[a] - tol)
+            if new[a] != active[a]:
+                same = False
+            held += active[a]
+        if same:
+            return d, 1, held, it + 1
+        active[:] = new
+    return d, 2, 0, iterations
+
+
 @njit(cache=True, nogil=True)
 def rotations(theta, theta0):
     """``exp(i (theta - theta0))`` ``(n,)``, for :func:`spatial_within`."""
@@ -873,6 +1044,10 @@ def warm_up() -> None:
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     group_band(np.ones((3, 3)), np.zeros(3, i64), 1)
+    band3, crow, cval = np.ones((3, 4)), np.array([0, 0], i64), np.array([1.0, -1.0])
+    links, lo4 = np.array([0, 2], i64), np.array([-1.0, -1.0])
+    time_pdas(band3, crow, np.array([1, 2], i64), cval, 1, np.ones(4), lo4, links, np.array([0, 2], i64),
+              np.array([2, 2, 4, 4], i64), 2, 1e-12)
     th, c = np.zeros(3), np.zeros(3, np.complex128)
     for jac, gram in ((False, False), (True, False), (True, True)):
         spatial_within(th, c, th, c, th[:1], c[:1], np.ones(1, i64), np.ones(2), c[:2], 1.0, 1.0, 1.0, jac, gram,
