@@ -1848,7 +1848,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     track_t0 = np.zeros((n, C))
     track_origin = np.zeros((n, C, 3))
     offs, dts, lens, metrics = [], [], [], []
-    ctx = _CandidateContext(db, graph, paths, cascade, config, fm, tuple(cand_seq.spawn(n)))
+    ctx = _CandidateContext(db, graph, paths, cascade, config, fm, cand_seq)
     if config.positions:  # per-database tables, made once (here, so that forked workers share them)
         t0 = time.perf_counter()
         prepare_assembly(db)
@@ -1899,7 +1899,7 @@ class _CandidateContext(NamedTuple):
     cascade: Cascade
     config: SynthesisConfig
     fm: dict
-    seeds: tuple[np.random.SeedSequence, ...]
+    seeds: np.random.SeedSequence  # candidate i draws from its child i (see _candidate)
 
 
 class _Record(NamedTuple):
@@ -1920,7 +1920,11 @@ class _Record(NamedTuple):
 
 def _candidate(ctx: _CandidateContext, i: int) -> _Record:
     timing: dict[str, float] = defaultdict(float)
-    rng = np.random.default_rng(ctx.seeds[i])
+    # the i-th child of ctx.seeds, as ctx.seeds.spawn(n)[i] is, made where it is used (spawning
+    # a thousand children up front took 60 ms before any worker started)
+    parent = ctx.seeds
+    rng = np.random.default_rng(np.random.SeedSequence(parent.entropy, spawn_key=parent.spawn_key + (i,),
+                                                       pool_size=parent.pool_size))
     sel = select_motions(ctx.cascade, rng, ctx.config, timing=timing, fm=ctx.fm)
     cand = assemble_candidate(ctx.db, ctx.graph, ctx.paths, ctx.cascade, sel, ctx.config, timing)
     offs, dts = [], []
