@@ -739,7 +739,7 @@ class _Spatial:
         # Q = laplacian D2^T D2 + D1^T C D1 + anchor I per track (pentadiagonal; C the step
         # weights): the matrix of headings (times angle_weight) and of positions for fixed headings
         st, g = layout.stencil, layout.interior
-        sl, sa = np.sqrt(cfg.laplacian), np.sqrt(cfg.angle_weight)
+        sl = np.sqrt(cfg.laplacian)
         q = _BandGram(st, n, 2)(np.broadcast_to(sl * _D2, (m, 3)))
         # step rows sv_k (a_{k+1} - a_k - rotated original step) for k < n - 1, weighted by how
         # still the root stands there (see _step_weights)
@@ -751,17 +751,17 @@ class _Spatial:
         # the parts of the Gauss-Newton band (interleaved theta, z, x) that do not depend on the
         # point: Q for z and for x; the heading Laplacians and steps; the anchors; and the
         # heading-heading products of the rotated rows (|exp(i dtheta) L0p| = |L0p|).  The rest,
-        # heading with position, is added per point (residual).
+        # heading with position, is added per point (residual).  The heading Laplacians and steps
+        # are Q's rows times sqrt(angle_weight), so their products are angle_weight Q.
         g0 = np.zeros((7, 3 * n))
         for d in range(3):
             g0[3 * d, 1::3] = g0[3 * d, 2::3] = q[d]
+            g0[3 * d, 0::3] = cfg.angle_weight * q[d]
         q[0] += cfg.anchor
         self.q = q
-        g0 += _BandGram(3 * st, 3 * n, 6)(np.broadcast_to(sl * sa * _D2, (m, 3)))
         g0[0] += np.tile([cfg.anchor * cfg.angle_weight, cfg.anchor, cfg.anchor], n)
         g0[0, 3 * g] += cfg.laplacian * np.abs(self.L0p) ** 2
         if self.sv is not None:
-            g0 += _BandGram(np.column_stack([3 * k, 3 * k + 3]), 3 * n, 6)(sa * self.sv[:, None] * np.array([-1.0, 1.0]))
             g0[0, 3 * k] += self.sv**2 * np.abs(self.V0p) ** 2
         self._gram0 = g0
         self._qf: _BandFactor | None = None
