@@ -315,7 +315,9 @@ def band_solve(l, inv, iface, blocks, flat, schur, x):
         for s in range(len(blocks)):
             st, end, c0, c1, off = blocks[s, 0], blocks[s, 1], blocks[s, 2], blocks[s, 3], blocks[s, 4]
             w = flat[off:off + (end - st) * (c1 - c0)].reshape(end - st, c1 - c0)
-            r[c0:c1] -= np.dot(w.T, x[st:end])  # r_I -= W^T y
+            wy = np.dot(w.T, x[st:end])  # r_I -= W^T y
+            for c in range(c1 - c0):
+                r[c0 + c] -= wy[c]
         for c in range(k):  # U^T z = r, then U x_I = z (in r)
             t = r[c]
             for e in range(c):
@@ -329,7 +331,9 @@ def band_solve(l, inv, iface, blocks, flat, schur, x):
         for s in range(len(blocks)):
             st, end, c0, c1, off = blocks[s, 0], blocks[s, 1], blocks[s, 2], blocks[s, 3], blocks[s, 4]
             w = flat[off:off + (end - st) * (c1 - c0)].reshape(end - st, c1 - c0)
-            x[st:end] -= np.dot(w, r[c0:c1])  # y_R -= W x_I
+            wx = np.dot(w, r[c0:c1])  # y_R -= W x_I
+            for i in range(end - st):
+                x[st + i] -= wx[i]
     _band_backward1(l, inv, x)
     for c in range(k):
         x[iface[c]] = r[c]
@@ -393,7 +397,10 @@ def interface_solve(ab, l, inv, iface, owner, bounds):
                 ld = l[st + j, d]
                 for c in range(on):
                     y[j + d, c] -= y[j, c] * ld
-        base[c0:c1, c0:c1] -= np.dot(y.T, y)
+        wtw = np.dot(y.T, y)
+        for a in range(nc):
+            for b in range(nc):
+                base[c0 + a, c0 + b] -= wtw[a, b]
     return base, blocks, flat
 
 
@@ -445,6 +452,25 @@ def _cholesky_upper(a):
 
 
 @njit(cache=True, nogil=True)
+def _sorted_unique(a):
+    """The distinct values of a small integer array, increasing (insertion into a sorted list;
+    compiles in a fraction of numba's ``np.unique``)."""
+    out = np.empty(len(a), np.int64)
+    n = 0
+    for v in a:
+        i = n
+        while i > 0 and out[i - 1] > v:
+            i -= 1
+        if i > 0 and out[i - 1] == v:
+            continue
+        for j in range(n, i, -1):
+            out[j] = out[j - 1]
+        out[i] = v
+        n += 1
+    return out[:n].copy()
+
+
+@njit(cache=True, nogil=True)
 def time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active):
     """The time warp's minimizer with the links ``active`` held at their bounds ``lo`` (a link
     ``a`` joins frames ``links[a]`` and ``links[a] + 1``; :meth:`choreo.editing._Temporal._eqp`).
@@ -482,8 +508,13 @@ def time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active):
     ucol = np.empty(len(ccol), np.int64)
     for e in range(len(ccol)):
         ucol[e] = group[ccol[e]]
-    iface = np.unique(ucol)
-    owner = np.searchsorted(bounds[:, 1], iface, side="right")
+    iface = _sorted_unique(ucol)
+    owner = np.empty(len(iface), np.int64)  # the segment of each interface group
+    for c in range(len(iface)):
+        s = 0
+        while bounds[s, 1] <= iface[c]:
+            s += 1
+        owner[c] = s
     d = np.zeros(n)
     l, inv, info = band_factor(ab, iface)
     if info != 0:
@@ -492,17 +523,23 @@ def time_eqp(band, crow, ccol, cval, ccount, rhs, lo, links, starts, active):
     blocks, flat = np.zeros((0, 5), np.int64), np.zeros(0)
     if len(iface):
         base, blocks, flat = interface_solve(ab, l, inv, iface, owner, bounds)
-        at = np.searchsorted(iface, ucol)
         uu = np.zeros((ccount, len(iface)))
         for e in range(len(ucol)):
-            uu[crow[e], at[e]] += cval[e]
-        schur, ok = _cholesky_upper(base + np.dot(uu.T, uu))
+            at = 0
+            while iface[at] != ucol[e]:
+                at += 1
+            uu[crow[e], at] += cval[e]
+        utu = np.dot(uu.T, uu)
+        for a in range(len(iface)):
+            for b in range(len(iface)):
+                base[a, b] += utu[a, b]
+        schur, ok = _cholesky_upper(base)
         if not ok:
             return d, False
-    r = rhs - time_m(band, crow, ccol, cval, ccount, offset)
+    m_off = time_m(band, crow, ccol, cval, ccount, offset)
     x = np.zeros(k)
     for i in range(n):
-        x[group[i]] += r[i]
+        x[group[i]] += rhs[i] - m_off[i]
     band_solve(l, inv, iface, blocks, flat, schur, x)
     for i in range(n):
         d[i] = x[group[i]] + offset[i]
@@ -515,11 +552,11 @@ def time_multipliers(band, crow, ccol, cval, ccount, rhs, links, track_end, d):
     bounds' multipliers at a solution; ``track_end (n,)`` one past the last frame of each
     frame's track."""
     n = len(d)
-    grad = 2.0 * (time_m(band, crow, ccol, cval, ccount, d) - rhs)
-    suffix = np.zeros(n + 1)  # suffix[m] = sum over m' >= m of grad
+    md = time_m(band, crow, ccol, cval, ccount, d)
+    suffix = np.zeros(n + 1)  # suffix[m] = sum over m' >= m of the gradient 2 (M d - rhs)
     s = 0.0
     for i in range(n - 1, -1, -1):
-        s += grad[i]
+        s += 2.0 * (md[i] - rhs[i])
         suffix[i] = s
     out = np.empty(len(links))
     for a in range(len(links)):
@@ -564,7 +601,8 @@ def time_pdas(band, crow, ccol, cval, ccount, rhs, lo, links, starts, track_end,
             held += active[a]
         if same:
             return d, 1, held, it + 1
-        active[:] = new
+        for a in range(L):
+            active[a] = new[a]
     return d, 2, 0, iterations
 
 
@@ -1015,7 +1053,8 @@ def penetrations(P, row0, nf, idx, w, span, run, a_idx, b_idx, rad, grow, tol):
 @njit(cache=True, nogil=True)
 def _grown(a, size):
     out = np.empty(size, a.dtype)
-    out[:len(a)] = a
+    for i in range(len(a)):
+        out[i] = a[i]
     return out
 
 
