@@ -32,7 +32,7 @@ interface solves; edits agree with the all-numpy editor to 1e-10 m).
 
 Compiled code is cached on disk next to this file (``cache=True``; numba falls back to a user
 cache folder where that is not writable), so only the first run after an install compiles
-(about 7 s here); :func:`warm_up` compiles or loads everything up front, as
+(about 13 s here); :func:`warm_up` compiles or loads everything up front, as
 :func:`choreo.synthesis.generate` does before it forks workers.
 """
 
