@@ -451,6 +451,14 @@ def test_apply_ground_edit_moves_each_frame_rigidly():
     # heading pi/2 (= +X) from the new root (1, 3); the point above the root stays above it
     np.testing.assert_allclose(out[0], [[1.5, 0.9, 3.0], [1.0, 1.5, 3.0]], atol=1e-12)
     np.testing.assert_allclose(out[1], pos[1], atol=1e-12)  # same ground frame: unchanged
+    # into a given array (edit writes all tracks into one): the same numbers, that array back
+    into = np.full((3, 2, 3), np.nan)
+    assert apply_ground_edit(pos, old, new, out=into[1:]) is not None
+    np.testing.assert_array_equal(into[1:], out)
+    assert np.isnan(into[0]).all()
+    for bad in (np.empty((2, 2, 2)), np.empty((2, 2, 3), np.float32), np.empty((2, 2, 3), order="F"), pos):
+        with pytest.raises(ValueError, match="out must be"):
+            apply_ground_edit(pos, old, new, out=bad)
 
 
 def test_resample_warped_onto_the_regular_clock():
