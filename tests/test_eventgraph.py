@@ -6,7 +6,6 @@ random event graphs (hypothesis).
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -464,16 +463,12 @@ def random_fight(rng: np.random.Generator, n_chars: int = 20, n_pairs: int = 72,
     return EventGraph.from_chains(chains, events=events)
 
 
-def test_random_fight_size_and_speed():
+def test_random_fight_size_and_cycles():
+    # (how long ordering and planning take is benchmarked, not tested: benchmarks/bench_synthesis.py)
     g = random_fight(np.random.default_rng(4))
     assert (g.n_nodes, g.n_edges) == (268, 320)
-    t0 = time.perf_counter()
     order = order_cycles(g)
-    elapsed = time.perf_counter() - t0
     assert len(order.cycles) == g.cycle_rank >= 50
-    assert elapsed < 1.0, f"cycle ordering of a 268-node graph took {elapsed:.3f} s"
     assert_valid_order(g, order)
-    t0 = time.perf_counter()
-    plan = plan_pseudo_nodes(g)
-    assert time.perf_counter() - t0 < 2.0
+    assert plan_pseudo_nodes(g).total > 0
     assert plan_pseudo_nodes(insert_pseudo_nodes(g)).total == 0

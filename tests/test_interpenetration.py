@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from choreo import editing, kernels
-from choreo.editing import CAPSULES, EditConfig, Penetration, find_interpenetrations, resample_warped
+from choreo.editing import EditConfig, Penetration, find_interpenetrations, resample_warped
 from choreo.retarget import CANONICAL
 
 FPS = 30.0

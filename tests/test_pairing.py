@@ -288,11 +288,10 @@ def test_captured_pairs_are_measured_in_their_shared_world(db, composed):
     assert abs(float(ground.wrap_angle(hs.placement[2] - np.pi))) < np.radians(30)  # face to face
 
 
-def test_composition_is_deterministic_and_fast(db, composed):
+def test_composition_is_deterministic(db, composed):
     comp, seconds = composed
     again = compose_pairs(db)
     assert [p.to_record() for p in again.pairs] == [p.to_record() for p in comp.pairs]
     for a, b in zip(comp.clips, again.clips):
         np.testing.assert_array_equal(a.motion.rotations, b.motion.rotations)
     print(f"\ncompose_pairs: {len(_attacks(db))} attack clips -> {len(comp.clips)} reactions in {seconds:.2f} s")
-    assert seconds < 10.0

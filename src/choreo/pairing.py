@@ -508,7 +508,6 @@ def _clearance_standoff(a_pts: np.ndarray, r_pts: np.ndarray, u: np.ndarray, cle
 
 def _react_and_place(db, c, a_pos, fa, striker, target, d_world, reach, lead, w, strength, config):
     """One synthesized reaction to attack clip ``c`` on standing window ``w``, and its pair."""
-    fps = float(db.fps)
     names = CANONICAL.names
     base = int(db.take_start[int(c["take"])])
     a_start = int(c["start"]) - base
