@@ -6,7 +6,6 @@ random event graphs (hypothesis).
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings

@@ -72,8 +72,8 @@ sparse LU and, with no sparse matrices built per iteration, the editor 2-3 times
    without Eq. 8 rows, by one Gauss-Newton step in the positions with them), then a
    backtracking line search.  Steps reuse the last factorization while it keeps its promise
    (chord steps); iteration stops when a step gains, or its model (a chord step's: the last
-   factorization's) promises, less than ``gauss_newton_tolerance`` of the energy.  Steps 1-2 alone (``gauss_newton_iterations = 0``) ignore how a heading change
-   of ``i`` swings ``j``'s required place (by ``|T_p|`` per radian) and how Eq. 8 parts move;
+   factorization's) promises, less than ``gauss_newton_tolerance`` of the energy.  Steps 1-2
+   alone (``gauss_newton_iterations = 0``) ignore how a heading change of ``i`` swings ``j``'s required place (by ``|T_p|`` per radian) and how Eq. 8 parts move;
    on scenes with partners about 1 m apart their energy is 15-20 % above the optimum.
 
 Temporal energy (per character, coupled by Eq. 7)::
@@ -778,8 +778,9 @@ class _Spatial:
             ge, he = gi[e], gj[e]
             rows += [np.arange(len(e)) + 3 * nc] * 6
             cols += [3 * ge + 1, 3 * ge + 2, 3 * ge, 3 * he + 1, 3 * he + 2, 3 * he]
-        self._coupling = (np.sqrt(cfg.eq6_angle) * self.sw, np.sqrt(cfg.eq6_position) * self.sw,
-                          np.sqrt(cfg.eq8_distance) * self.sw[e], np.concatenate(rows), np.concatenate(cols))
+        self.s6a, self.s6p, self.s8 = (np.sqrt(cfg.eq6_angle) * self.sw, np.sqrt(cfg.eq6_position) * self.sw,
+                                       np.sqrt(cfg.eq8_distance) * self.sw[e])
+        self._coupling_rows, self._coupling_cols = np.concatenate(rows), np.concatenate(cols)
 
     # -- the two linear stages
     def headings(self) -> np.ndarray:
@@ -787,7 +788,7 @@ class _Spatial:
         cfg, con = self.cfg, self.con
         if not len(con.gi):
             return self.theta0.copy()
-        s = np.sqrt(cfg.eq6_angle) * self.sw
+        s = self.s6a
         c = _Rows.pairs(con.gi, con.gj, s)
         err = wrap_angle(self.theta0[con.gj] - self.theta0[con.gi] - con.t_theta)
         solver = _Banded(None, c, factor=self._q_factor().scaled(cfg.angle_weight))
@@ -805,7 +806,7 @@ class _Spatial:
         """Step 2: the best positions for headings ``theta`` without Eq. 8 rows (linear; the
         matrix does not depend on ``theta``, so it is factorized once and reused)."""
         cfg, con = self.cfg, self.con
-        s = np.sqrt(cfg.eq6_position) * self.sw
+        s = self.s6p
         c = _Rows.pairs(con.gi, con.gj, s)
         if self._p_solver is None:
             self._p_solver = _Banded(None, c, factor=self._q_factor())
@@ -839,7 +840,7 @@ class _Spatial:
             self.sv if self.sv is not None else _NO_STEPS, self.V0p, float(cfg.laplacian),
             float(cfg.angle_weight), float(cfg.anchor), jacobian, jacobian and gram, self._gram0, self._rot[1])
         gi, gj, e = con.gi, con.gj, con.e8
-        s6a, s6p, s8, rows, cols = self._coupling
+        s6a, s6p, s8 = self.s6a, self.s6p, self.s8
         v = np.exp(1j * theta[gi]) * con.t_p
         e6p = p[gj] - p[gi] - v
         parts = [s6a * wrap_angle(theta[gj] - theta[gi] - con.t_theta), s6p * e6p.real, s6p * e6p.imag]
@@ -854,7 +855,7 @@ class _Spatial:
             f = s8 / np.maximum(norm, 1e-9)
             vals += [f * u.real, f * u.imag, f * np.real(np.conj(u) * 1j * wi),
                      -f * u.real, -f * u.imag, -f * np.real(np.conj(u) * 1j * wj)]
-        j_c = _Rows(rows, cols, np.concatenate(vals), len(r_c))
+        j_c = _Rows(self._coupling_rows, self._coupling_cols, np.concatenate(vals), len(r_c))
         grad += j_c.tdot(r_c, 3 * n)
         # Eq. 6 translation is nonlinear in theta too (diagonal): its second-order term
         np.add.at(h, gi, s6p**2 * np.real(np.conj(e6p) * v))
@@ -1009,13 +1010,11 @@ class _Temporal:
         links = layout.links
         self.lo = cfg.min_step - (t0[links + 1] - t0[links])  # (n_links,) <= 0 for feasible nominal times
         self._track_end = (layout.starts + layout.sizes)[layout.owner].astype(np.int64)  # one past each frame's track
+        self._links, self._starts = links.astype(np.int64), layout.starts.astype(np.int64)
+        c = self.c  # the problem as choreo.kernels.time_eqp and its kin take it
+        self._kargs = (self._band, c.rows.astype(np.int64), c.cols.astype(np.int64), c.vals.astype(float),
+                       int(c.count), self.rhs)
         self.info: dict[str, Any] = {}
-
-    def _args(self) -> tuple:
-        """The problem as :func:`choreo.kernels.time_eqp` and its kin take it."""
-        c = self.c
-        return (self._band, c.rows.astype(np.int64), c.cols.astype(np.int64), c.vals.astype(float), int(c.count),
-                self.rhs)
 
     def steps(self, d: np.ndarray) -> np.ndarray:
         lk = self.layout.links
@@ -1027,27 +1026,22 @@ class _Temporal:
 
         Joined frames form groups of consecutive frames of one track, so the reduced matrix is
         still banded (a Laplacian row spans at most three consecutive groups)."""
-        lay = self.layout
-        d, ok = kernels.time_eqp(*self._args(), self.lo, lay.links.astype(np.int64), lay.starts.astype(np.int64),
-                                 np.asarray(active, np.bool_))
+        d, ok = kernels.time_eqp(*self._kargs, self.lo, self._links, self._starts, np.asarray(active, np.bool_))
         if not ok:
             raise np.linalg.LinAlgError("time warp: a reduced matrix is not positive definite")
         return d
 
     def _multipliers(self, d: np.ndarray) -> np.ndarray:
         """``d f / d h`` per link (``h`` the increments; ``f`` the energy): the bound multipliers at a solution."""
-        lay = self.layout
-        return kernels.time_multipliers(*self._args(), lay.links.astype(np.int64), self._track_end, d)
+        return kernels.time_multipliers(*self._kargs, self._links, self._track_end, d)
 
     def solve(self) -> np.ndarray:
         cfg = self.cfg
         if not np.any(self.rhs):
             self.info = {"time_method": "none", "time_active": 0, "time_iterations": 0}
             return self.t0.copy()
-        lay = self.layout
         # primal-dual active set (compiled: the unconstrained solve, then the iterations)
-        d, status, held, its = kernels.time_pdas(*self._args(), self.lo, lay.links.astype(np.int64),
-                                                 lay.starts.astype(np.int64), self._track_end,
+        d, status, held, its = kernels.time_pdas(*self._kargs, self.lo, self._links, self._starts, self._track_end,
                                                  int(cfg.time_pdas_iterations), 1e-12)
         if status < 0:
             raise np.linalg.LinAlgError("time warp: a reduced matrix is not positive definite")

@@ -6,11 +6,12 @@ each its own pass over arrays of a few thousand entries, with temporaries).  The
 such chains.  numba compiles them without fast-math (no reassociation, no fused multiply-adds),
 so where a loop keeps the order of its numpy original it gives the same bits: forward
 kinematics, quaternion products, band Gram matrices, the time warp's reduced bands, activity,
-foot slide, the selection draws and the interpenetration depths (tests compare them with plain
-numpy references).  Two kinds differ in rounding only: complex products (numpy's vectorized
-complex multiply uses fused multiply-adds on CPUs that have them; edited and world positions
-move by <= 1e-15 m) and loops that sum in another order (the editor's single-track rows and the
-interface solves; edits agree with the all-numpy editor to 1e-10 m).
+the selection draws and the interpenetration depths (tests compare them with plain numpy
+references).  Others differ in rounding only: complex products (numpy's vectorized complex
+multiply uses fused multiply-adds on CPUs that have them; edited and world positions move by
+<= 1e-15 m), foot slide's floor speeds (``sqrt`` for ``hypot``: 6e-17 m/s) and loops that sum in
+another order (the editor's single-track rows, band factorizations and solves; with the same
+Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
   gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`).
@@ -260,21 +261,6 @@ def band_factor(ab, iface):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _band_forward(l, inv, b, lo, hi):
-    """``b[lo:hi] <- L^-1 b[lo:hi]`` for the band factor ``l``, ``inv`` (:func:`band_factor`;
-    ``L`` block-diagonal there) and ``b (n, m)``, all ``m`` columns at once."""
-    w, m = l.shape[1], b.shape[1]
-    for c in range(lo, hi):
-        r = inv[c]
-        for q in range(m):
-            b[c, q] *= r
-        for d in range(1, min(w - 1, hi - 1 - c) + 1):
-            ld = l[c, d]
-            for q in range(m):
-                b[c + d, q] -= ld * b[c, q]
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _band_forward1(l, inv, x):
     """``x <- L^-1 x`` for one column ``x (n,)`` (a chain of dependent steps: its own loop)."""
     n, w = l.shape
@@ -302,7 +288,8 @@ def band_solve(l, inv, iface, blocks, flat, schur, x):
     :class:`choreo.editing._BandFactor` and :class:`choreo.editing._Banded`: ``l``, ``inv``
     (:func:`band_factor` of ``A_RR``), the interface ``iface (k,)`` with ``W = L_R^-1 A_RI`` in
     ``blocks``/``flat`` (:func:`interface_solve`) and ``schur (k, k)`` the upper Cholesky
-    factor of the Schur complement (LAPACK ``potrf``; only its upper triangle is read).
+    factor of the Schur complement (LAPACK ``potrf``'s or :func:`_cholesky_upper`'s; only its
+    upper triangle is read).
     Forward substitution with the interface rows of ``b`` set apart, the interface solved, then
     back substitution; ``W``'s products by BLAS."""
     k = len(iface)

@@ -1854,7 +1854,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
         prepare_assembly(db)
         _contact_offsets(db)
         timing["assembly"] += time.perf_counter() - t0
-    if _usable_workers(workers, n) > 1:  # compiled loops loaded (compiled the first time) once, not per worker
+    if workers > 1:  # compiled loops loaded (compiled the first time) once, not per worker
         t0 = time.perf_counter()
         kernels.warm_up()
         timing["kernels"] += time.perf_counter() - t0
