@@ -171,3 +171,40 @@ def test_step_entries_are_the_csr_of_the_current_masks(real_database):
                 np.testing.assert_allclose(er.rows["r"][entries["clo"][pick] + off], r, atol=1e-6)
                 np.testing.assert_allclose(er.rows["p"][entries["clo"][pick] + off], q, atol=1e-5)
                 np.testing.assert_allclose(er.rows["t"][entries["clo"][pick] + off], t, atol=1e-6)
+
+
+def test_path_rows_are_the_paths_transforms_in_single_precision(real_database):
+    # numpy in float32, each product and sum rounded on its own: the compiled rows bit for bit
+    db, _, paths = real_database
+    _, cas = pruned_cascade(_scene(real_database, SCENES["three_people"]), db, paths, SynthesisConfig())
+    idx = np.random.default_rng(5).integers(0, len(cas.path_steps), 20000)
+    dx, dz, th = (np.asarray(cas.path_transform[idx, k], np.float32) for k in range(3))
+    c, s = np.exp(1j * th).real, np.exp(1j * th).imag  # complex64 exp: float32 cos and sin
+    d = cas.path_steps[idx].astype(np.float32) / np.float32(cas.fps)
+    back_re, back_im = dz * -c - dx * s, dz * s + dx * -c  # (dz + i dx) * -conj(r)
+    for forward, want in ((True, (c, s, dz, dx, d)), (False, (c, -s, back_re, back_im, -d))):
+        got = cas.path_rows(idx, forward)
+        assert got.dtype == np.complex64 and got.shape == (len(idx), 3)
+        for col, w in zip((got[:, 0].real, got[:, 0].imag, got[:, 1].real, got[:, 1].imag, got[:, 2].real), want):
+            np.testing.assert_array_equal(col, w)
+        assert not got[:, 2].imag.any()
+        rec = cas.path_rows(idx, forward, out=np.zeros(len(idx), syn._XFORM))
+        np.testing.assert_array_equal(rec["r"], got[:, 0])
+        np.testing.assert_array_equal(rec["p"], got[:, 1])
+        np.testing.assert_array_equal(rec["t"], got[:, 2].real)
+    with pytest.raises(ValueError, match="transform records"):
+        cas.path_rows(idx, True, out=np.zeros(len(idx) - 1, syn._XFORM))
+
+
+@pytest.mark.parametrize("name", ["three_people", "tournament"])
+def test_prepare_selection_builds_every_table_selection_reads(real_database, name):
+    # generate builds them before forking, so that workers share them: selection must then build none
+    db, _, paths = real_database
+    _, cas = pruned_cascade(_scene(real_database, SCENES[name]), db, paths, SynthesisConfig())
+    syn.prepare_selection(cas)
+    caches = ("_sampler_cache", "_cycle_cache", "_csr_cache")
+    before = {c: set(getattr(cas, c)) for c in caches}
+    assert before["_sampler_cache"]
+    for seed in range(4):
+        select_motions(cas, np.random.default_rng(seed), SynthesisConfig(samples_per_cycle=500))
+    assert {c: set(getattr(cas, c)) - before[c] for c in caches} == {c: set() for c in caches}

@@ -7,6 +7,7 @@ records and a hand-made transition table), and the real database with examples/t
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from choreo import ground as gr
+from choreo import synthesis
 from choreo.paths import PathTable
 from choreo.spec import Event, Scene
 from choreo.synthesis import (
@@ -436,6 +438,37 @@ def test_candidates_do_not_depend_on_the_number_of_workers(real, tmp_path):
     assert two.info["workers"] == 2 and one.info["workers"] == 1
     with pytest.raises(ValueError, match="workers"):
         generate(scene, db, graph, paths, n=2, seed=4, config=config, workers=0)
+
+
+def test_a_worker_error_or_death_stops_generate_with_a_clear_error(real, monkeypatch):
+    # workers are forked, so a patched _candidate is theirs too
+    db, graph, paths = real
+    scene = _scene(real, TRIO)
+    config = SynthesisConfig(samples_per_cycle=200)
+    real_candidate = synthesis._candidate
+
+    def failing(ctx, i):
+        if i == 7:
+            raise SynthesisError("candidate 7 failed")
+        return real_candidate(ctx, i)
+
+    monkeypatch.setattr(synthesis, "_candidate", failing)
+    with pytest.raises(SynthesisError, match="candidate 7 failed"):
+        generate(scene, db, graph, paths, n=12, seed=4, config=config, workers=2)
+
+    def dying(ctx, i):
+        if i == 7:
+            os._exit(3)  # as if the kernel had killed it for memory
+        return real_candidate(ctx, i)
+
+    monkeypatch.setattr(synthesis, "_candidate", dying)
+    with pytest.raises(RuntimeError, match=r"worker stopped \(exit code 3\)"):
+        generate(scene, db, graph, paths, n=12, seed=4, config=config, workers=2)
+    seen = []
+    monkeypatch.setattr(synthesis, "_candidate", real_candidate)
+    result = generate(scene, db, graph, paths, n=12, seed=4, config=config, workers=2,
+                      progress=lambda done, total, what: seen.append(done))
+    assert result.n == 12 and seen == sorted(seen) and seen[-1] == 12
 
 def test_idle_bridge_connects_events_without_a_direct_path():
     # The bow can only be left into the idle clip, and the wave only entered from it: one idle

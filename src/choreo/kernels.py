@@ -14,7 +14,8 @@ another order (the editor's single-track rows, band factorizations and solves; w
 Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
-  gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`).
+  gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`);
+  :func:`path_rows`, the rows of connecting paths they gather from.
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
   :func:`band_solve`: band Gram matrices, and the block Cholesky factorization of the editor's
   banded systems with its solves (:class:`choreo.editing._BandGram`,
@@ -108,6 +109,31 @@ def draw_paths(pairs, u, edge_rows, g_r, g_p, g_t, j):
     for n in range(len(pairs)):
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
+
+
+@njit(cache=True, nogil=True)
+def path_rows(transform, steps, idx, fps, forward, out):
+    """The sampler's rows of connecting paths ``idx`` (:meth:`choreo.synthesis.Cascade.path_rows`)
+    into ``out``, float32 ``(len(idx), >= 5)``: rotation ``exp(i dtheta)`` (re, im), offset
+    ``dz + i dx`` (re, im) and duration ``steps / fps`` of each path's transform ``(dx, dz,
+    dtheta)``; walked backwards (not ``forward``) the inverse: ``conj(r)``, ``-conj(r) p`` and
+    ``-d``.  Other columns are not written.  Real arithmetic in float32, a product and a sum
+    each rounded (numpy's complex multiply fuses them on some CPUs, so its inverse offsets
+    differed in the last bit from machine to machine)."""
+    f = np.float32(fps)
+    for n in range(len(idx)):
+        i = idx[n]
+        th = transform[i, 2]
+        c, s = np.cos(th), np.sin(th)
+        x, z = transform[i, 0], transform[i, 1]
+        d = np.float32(steps[i]) / f
+        if forward:
+            out[n, 0], out[n, 1], out[n, 2], out[n, 3], out[n, 4] = c, s, z, x, d
+        else:  # (z + i x)(-c + i s)
+            out[n, 0], out[n, 1] = c, -s
+            out[n, 2] = z * -c - x * s
+            out[n, 3] = z * s + x * -c
+            out[n, 4] = -d
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -1068,6 +1094,8 @@ def warm_up() -> None:
         draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
                      np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
+    for forward in (True, False):  # the transition table's arrays: float32 transforms, int16 steps
+        path_rows(np.zeros((1, 3), np.float32), np.zeros(1, np.int16), one, 30.0, forward, np.zeros((1, 8), np.float32))
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     group_band(np.ones((3, 3)), np.zeros(3, i64), 1)
     band3, crow, cval = np.ones((3, 4)), np.array([0, 0], i64), np.array([1.0, -1.0])

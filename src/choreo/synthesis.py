@@ -310,19 +310,22 @@ class Cascade:
         """``(slots, 3)`` complex ``[E^-1.r, E^-1.p, -e]``: arriving at a node backwards."""
         return _pack(self.f_Einv, -self.f_e)
 
-    def path_rows(self, idx: np.ndarray, forward: bool) -> np.ndarray:
+    def path_rows(self, idx: np.ndarray, forward: bool, out: np.ndarray | None = None) -> np.ndarray:
         """``(len(idx), 3)`` complex64 ``[T.r, T.p, d]`` of connecting paths ``idx`` (global
-        indices), or ``[T^-1.r, T^-1.p, -d]`` when walked backwards (not ``forward``).  Packed
-        when needed: a scene uses a small part of the table (three_people 2 M of 11 M paths)."""
-        tr = np.asarray(self.path_transform[idx], np.float32)
-        out = np.empty((len(idx), 3), np.complex64)
-        out[:, 0] = np.exp(1j * tr[:, 2])
-        out[:, 1] = tr[:, 1] + 1j * tr[:, 0]
-        out[:, 2] = np.asarray(self.path_steps[idx], np.float32) / np.float32(self.fps)
-        if not forward:
-            out[:, 0] = np.conj(out[:, 0])
-            out[:, 1] *= -out[:, 0]
-            out[:, 2] *= -1
+        indices), or ``[T^-1.r, T^-1.p, -d]`` when walked backwards (not ``forward``)
+        (:func:`choreo.kernels.path_rows`).  Packed when needed: a scene uses a small part of the
+        table (three_people 1.2 M of 11 M paths).  With ``out``, :data:`_XFORM` records
+        ``(len(idx),)``, the rows are written there instead (and ``out`` returned)."""
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        if out is None:
+            rows = np.zeros((len(idx), 3), np.complex64)
+            kernels.path_rows(self.path_transform, self.path_steps, idx, float(self.fps), bool(forward),
+                              rows.view(np.float32))
+            return rows
+        if out.dtype != _XFORM or out.shape != idx.shape:
+            raise ValueError(f"path_rows: out must be {len(idx)} transform records, got {out.dtype} {out.shape}")
+        kernels.path_rows(self.path_transform, self.path_steps, idx, float(self.fps), bool(forward),
+                          out.view(np.float32).reshape(len(idx), -1))
         return out
 
     @cached_property
@@ -931,10 +934,10 @@ def _edge_rows(cascade: Cascade, e: int, forward: bool) -> _EdgeRows:
     pairs["lo"], pairs["cnt"] = lo, cnt
     pairs["clo"] = np.cumsum(cnt) - cnt
     total = int(cnt.sum())
-    rows = np.zeros((total + 1, 4), np.complex64)  # [r, p, t + 0j, 0]: an _XFORM record per row
+    rows = np.zeros(total + 1, _XFORM)
     idx = np.repeat(lo - pairs["clo"], cnt) + np.arange(total)  # the pairs' paths, pair after pair
-    rows[:total, :3] = cascade.path_rows(idx, forward)
-    out = _EdgeRows(rows.view(_XFORM).reshape(-1), pairs, ia, ib, len(ub))
+    cascade.path_rows(idx, forward, out=rows[:total])
+    out = _EdgeRows(rows, pairs, ia, ib, len(ub))
     cache[key] = out
     return out
 
@@ -944,16 +947,49 @@ def _pairs_of(cascade: Cascade, e: int, forward: bool, ka, kb) -> np.ndarray:
     its earlier node and ``kb`` of its later node (ints or arrays).  Where the two nodes have at
     most :data:`_PAIR_TABLE_MAX` candidate pairs, through one table of them all (cached)."""
     er = _edge_rows(cascade, e, forward)
-    key = ("pairs", e, forward)
-    cache = cascade._sampler_cache
-    if key not in cache:
-        Ka, Kb = len(er.ia), len(er.ib)
-        cache[key] = (None if Ka * Kb > _PAIR_TABLE_MAX else
-                      np.take(er.pairs, (er.ia[:, None] * er.nb + er.ib[None, :]).reshape(-1), mode="clip"))
-    flat = cache[key]
+    flat = _pair_table(cascade, e, forward)
     if flat is None:
         return np.take(er.pairs, np.take(er.ia, ka) * er.nb + np.take(er.ib, kb), mode="clip")
     return np.take(flat, ka * len(er.ib) + kb)
+
+
+def _pair_table(cascade: Cascade, e: int, forward: bool) -> np.ndarray | None:
+    """:func:`_pairs_of`'s table of the :data:`_PAIR` of every two alive candidates of edge ``e``'s
+    nodes, ``(K_a * K_b,)`` (``None`` above :data:`_PAIR_TABLE_MAX` pairs); cached."""
+    key = ("pairs", e, forward)
+    cache = cascade._sampler_cache
+    if key not in cache:
+        er = _edge_rows(cascade, e, forward)
+        Ka, Kb = len(er.ia), len(er.ib)
+        cache[key] = (None if Ka * Kb > _PAIR_TABLE_MAX else
+                      np.take(er.pairs, (er.ia[:, None] * er.nb + er.ib[None, :]).reshape(-1), mode="clip"))
+    return cache[key]
+
+
+def prepare_selection(cascade: Cascade) -> None:
+    """Build every table motion selection will read from the pruned ``cascade`` (they depend on
+    nothing else): each cycle's node rows, the CSR of each walk step onto a node still to choose,
+    the paths of each edge so walked and the pair tables of free edges between chosen nodes, and
+    the tree edges' path tables.  Selection builds them on first use anyway;
+    :func:`generate` builds them before it forks workers, so that the workers share one copy
+    instead of each building its own (three_people: 1.2 M path rows, 40 MB, ~0.1 s and 10,000
+    page faults a worker).  Follows :func:`_sample_cycle`: a step's node is still to choose
+    unless an earlier cycle, or this cycle's start or an earlier step, has chosen it."""
+    chosen = np.zeros(cascade.graph.n_nodes, bool)
+    for ci, cyc in enumerate(cascade.order.cycles):
+        _node_rows(cascade, ci)
+        free = set(cyc.free_edges)
+        known = chosen.copy()
+        known[cyc.walk.start] = True
+        for i, st in enumerate(cyc.walk.steps):
+            if not known[st.node_to]:
+                _step_table(cascade, ci, i)
+                known[st.node_to] = True
+            elif st.edge in free:
+                _pair_table(cascade, st.edge, st.forward)
+        chosen[list(cyc.walk.nodes)] = True
+    cascade._edge_tables  # the trees' (_path_of)
+    _neighbours(cascade)  # re-pruning's (_arc_consistency)
 
 
 def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
@@ -1849,6 +1885,9 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     track_origin = np.zeros((n, C, 3))
     offs, dts, lens, metrics = [], [], [], []
     ctx = _CandidateContext(db, graph, paths, cascade, config, fm, cand_seq)
+    t0 = time.perf_counter()
+    prepare_selection(cascade)  # here, so that forked workers share the tables
+    timing["motion_selection"] += time.perf_counter() - t0
     if config.positions:  # per-database tables, made once (here, so that forked workers share them)
         t0 = time.perf_counter()
         prepare_assembly(db)
@@ -1942,16 +1981,43 @@ def _candidate(ctx: _CandidateContext, i: int) -> _Record:
     )
 
 
-#: The context a forked worker inherits (set just before the pool forks, cleared after).
-_WORKER_CONTEXT: _CandidateContext | None = None
-
-
-def _candidate_block(block: tuple[int, int]) -> list[_Record]:
+def _worker(ctx: _CandidateContext, blocks: Sequence[tuple[int, int]], next_block, results) -> None:
+    """A forked worker of :func:`_candidate_records`: takes the next block nobody has taken (a
+    counter shared by the workers, so that handing out work never waits for the parent) and
+    puts its records on ``results`` as ``(block, records, True)`` -- or ``(block, error, False)``
+    and stops.  ``results`` is a queue whose feeder thread sends while the worker goes on."""
     from threadpoolctl import threadpool_limits
 
-    assert _WORKER_CONTEXT is not None, "worker started without a generation context"
-    with threadpool_limits(1):  # one BLAS thread per worker: the arrays are small, the cores are the workers'
-        return [_candidate(_WORKER_CONTEXT, i) for i in range(*block)]
+    try:
+        with threadpool_limits(1):  # one BLAS thread per worker: the arrays are small, the cores are the workers'
+            while True:
+                with next_block.get_lock():
+                    b = next_block.value
+                    next_block.value = b + 1
+                if b >= len(blocks):
+                    break
+                try:
+                    records = [_candidate(ctx, i) for i in range(*blocks[b])]
+                except Exception as exc:  # the parent raises it
+                    results.put((b, _sendable(exc), False))
+                    break
+                results.put((b, records, True))
+    except KeyboardInterrupt:  # the parent, interrupted too, stops the workers
+        pass
+    results.close()
+    results.join_thread()
+
+
+def _sendable(exc: Exception) -> Exception:
+    """``exc`` if it survives pickling, else a RuntimeError with its text and traceback."""
+    import pickle
+    import traceback
+
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        return RuntimeError("".join(traceback.format_exception(exc)))
 
 
 def _usable_workers(workers: int, n: int) -> int:
@@ -1966,7 +2032,6 @@ def _usable_workers(workers: int, n: int) -> int:
 
 def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: Progress | None):
     """Yield the :class:`_Record` of candidates ``0 .. n-1`` in order, computed by ``workers`` processes."""
-    global _WORKER_CONTEXT
     w = _usable_workers(workers, n)
     if w == 1:
         from threadpoolctl import threadpool_limits
@@ -1978,6 +2043,7 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
                     progress(i + 1, n, "candidates")
         return
     import multiprocessing
+    import queue
 
     # blocks of a few candidates (each a few tens of ms), a block's records reaching the parent
     # (and the progress bar) together; smaller towards the end, so that no worker idles long
@@ -1987,15 +2053,46 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
         size = max(1, min(8, -(-(n - a) // (4 * w))))
         blocks.append((a, a + size))
         a += size
-    _WORKER_CONTEXT = ctx
+    # Not multiprocessing.Pool: its worker-handler thread wakes on every result in the pipe and
+    # polls the workers until the result thread has read it all (0.3 CPU s of the parent's in a
+    # thousand three-person candidates, taken from the two workers on two cores), and workers
+    # wait for the parent to hand out blocks and read results.  Here workers take blocks from a
+    # shared counter and send from their queue's feeder thread.
+    mp = multiprocessing.get_context("fork")
+    results = mp.Queue()
+    next_block = mp.Value("q", 0)
+    procs = [mp.Process(target=_worker, args=(ctx, blocks, next_block, results), daemon=True) for _ in range(w)]
+    for p in procs:
+        p.start()
     try:
-        with multiprocessing.get_context("fork").Pool(w) as pool:
-            for block, records in zip(blocks, pool.imap(_candidate_block, blocks)):
-                yield from records
+        done: dict[int, list[_Record]] = {}
+        want = 0
+        while want < len(blocks):
+            try:
+                b, payload, ok = results.get(timeout=0.5)
+            except queue.Empty:
+                lost = [p.exitcode for p in procs if p.exitcode not in (None, 0)]
+                if lost or all(p.exitcode is not None for p in procs):
+                    raise RuntimeError(
+                        f"a generation worker stopped (exit code {lost[0] if lost else 0}) before its candidates "
+                        "were done: out of memory? Run with fewer workers (--workers 1 shows any error directly)"
+                    ) from None
+                continue
+            if not ok:
+                raise payload
+            done[b] = payload
+            while want in done:
+                yield from done.pop(want)
                 if progress:
-                    progress(block[1], n, "candidates")
+                    progress(blocks[want][1], n, "candidates")
+                want += 1
     finally:
-        _WORKER_CONTEXT = None
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join()
+        results.close()
 
 
 def _pair_lo(cascade: Cascade, node_choice: np.ndarray, node_clips) -> np.ndarray:
