@@ -15,7 +15,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
   gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`);
-  :func:`path_rows`, the rows of connecting paths they gather from.
+  :func:`path_rows`, the rows of connecting paths they gather from; :func:`walk_transform`, the
+  winner's walk in double precision.
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
   :func:`band_solve`: band Gram matrices, and the block Cholesky factorization of the editor's
   banded systems with its solves (:class:`choreo.editing._BandGram`,
@@ -134,6 +135,42 @@ def path_rows(transform, steps, idx, fps, forward, out):
             out[n, 2] = z * -c - x * s
             out[n, 3] = z * s + x * -c
             out[n, 4] = -d
+
+
+@njit(cache=True, nogil=True)
+def walk_transform(edge, forward, node_from, node_to, choice, path, from_base, to_base, E_r, E_p, Sinv_r, Sinv_p,
+                   S_r, S_p, Einv_r, Einv_p, e, s, transform, steps, fps):
+    """One closed walk's transform in double precision (:func:`choreo.synthesis._walk_closure`):
+    per step ``k`` (edge ``edge[k]`` walked ``forward[k]`` from ``node_from[k]`` to ``node_to[k]``,
+    their candidates ``choice[...]``, the edge's path ``path[edge[k]]``) forwards ``E o P o S^-1``
+    and ``e + d - s``, backwards ``S o P^-1 o E^-1`` and ``-(e + d - s)``, composed in walk order.
+    Returns ``(rotation, offset, time)``.  The operations of the Python original, in its order."""
+    Rr, Rp, dt = 1.0 + 0j, 0j, 0.0
+    for k in range(len(edge)):
+        q = path[edge[k]]
+        th = np.float64(transform[q, 2])
+        tr = complex(math.cos(th), math.sin(th))
+        tp = complex(np.float64(transform[q, 1]), np.float64(transform[q, 0]))
+        d = np.float64(steps[q]) / fps
+        fb, tb = from_base[edge[k]], to_base[edge[k]]
+        kx, ky = choice[node_from[k]], choice[node_to[k]]
+        if forward[k]:
+            a, b = fb + kx, tb + ky
+            A0, A1, B0, B1 = E_r[a], E_p[a], tr, tp
+            C0, C1 = Sinv_r[b], Sinv_p[b]
+            sd = e[a] + d - s[b]
+        else:
+            a, b = tb + kx, fb + ky
+            rc = tr.conjugate()
+            A0, A1, B0, B1 = S_r[a], S_p[a], rc, -rc * tp
+            C0, C1 = Einv_r[b], Einv_p[b]
+            sd = -(e[b] + d - s[a])
+        r = A0 * B0
+        pp = A1 + A0 * (B1 + B0 * C1)
+        Rp = Rp + Rr * pp
+        Rr = Rr * (r * C0)
+        dt = dt + sd
+    return Rr, Rp, dt
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -1094,8 +1131,12 @@ def warm_up() -> None:
         draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
                      np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
-    for forward in (True, False):  # the transition table's arrays: float32 transforms, int16 steps
-        path_rows(np.zeros((1, 3), np.float32), np.zeros(1, np.int16), one, 30.0, forward, np.zeros((1, 8), np.float32))
+    tf, st = np.zeros((1, 3), np.float32), np.zeros(1, np.int16)  # the transition table's arrays
+    for forward in (True, False):
+        path_rows(tf, st, one, 30.0, forward, np.zeros((1, 8), np.float32))
+    cx, fl = np.ones(1, np.complex128), np.zeros(1)
+    walk_transform(one, np.ones(1, np.bool_), one, one, one, one, one, one, cx, cx, cx, cx, cx, cx, cx, cx, fl, fl,
+                   tf, st, 30.0)
     band_gram(np.zeros((1, 3), i64), np.ones((1, 3)), 3, 2)
     group_band(np.ones((3, 3)), np.zeros(3, i64), 1)
     band3, crow, cval = np.ones((3, 4)), np.array([0, 0], i64), np.array([1.0, -1.0])

@@ -1083,7 +1083,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     cyc = cascade.order.cycles[ci]
     steps = cyc.walk.steps
     free_edges = set(cyc.free_edges)
-    first = _cycle_tables(cascade, ci)[0]
+    first, node_soa = _cycle_tables(cascade, ci)
     node_rows = _node_rows(cascade, ci)
     k: dict[int, Any] = {}
     valid: np.ndarray | None = None
@@ -1130,8 +1130,8 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
         else:
             if y not in k:
                 k[y] = int(choice[y])
-            rec = take(node_rows[i], k[y])
-            nd = (rec["r"], rec["p"], rec["t"])
+            ky = k[y]
+            nd = tuple(take(a, ky) if np.ndim(ky) else a[ky:ky + 1] for a in node_soa[i])
             if free_e:
                 ka, kb = (k[x], k[y]) if st.forward else (k[y], k[x])
                 pr = _pairs_of(cascade, e, st.forward, ka, kb)
@@ -1142,11 +1142,10 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 kernels.draw_paths(pr if pr.ndim else np.repeat(pr.reshape(1), N), next(u),
                                    _edge_rows(cascade, e, st.forward).rows, *G, j)
                 chosen_p[e] = (pr["lo"], None, j)
-        if G is None:  # a decided edge: its one path
-            P = cascade.path_rows(np.array([int(path[e])]), st.forward)
-            G = P[:, 0], P[:, 1], P[:, 2].real
-        c = np.ascontiguousarray  # (one transform for all samples: length 1)
-        kernels.compose_step(Rr, Rp, Rt, *(c(np.atleast_1d(a)) for a in G), *(c(np.atleast_1d(a)) for a in nd))
+        if G is None:  # a decided edge: its one path (one transform for all samples: length 1)
+            P = cascade.path_rows(np.array([int(path[e])]), st.forward, out=np.zeros(1, _XFORM))
+            G = P["r"].copy(), P["p"].copy(), P["t"].copy()
+        kernels.compose_step(Rr, Rp, Rt, *G, *nd)
     xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
@@ -1169,38 +1168,20 @@ def _walk_closure(cascade: Cascade, walk, choice: np.ndarray, path: np.ndarray,
                   config: SynthesisConfig) -> np.ndarray:
     """``(xi, |v|, |theta|, |delta|)`` of one closed walk for these choices (double precision).
 
-    The walk composes :func:`_step_transform` step by step; here its products and sums run on
-    Python complex numbers and floats (the same IEEE operations, in the same order, as on numpy
-    scalars, without their per-operation cost), the paths' rotations ``exp(i dtheta)`` are taken
-    with numpy for all steps at once, and the score with numpy as before."""
+    The walk composes :func:`_step_transform` step by step, compiled
+    (:func:`choreo.kernels.walk_transform`: the same IEEE operations in the same order, the
+    paths' rotations ``exp(i dtheta)`` as ``cos + i sin``); the score with numpy as before."""
     steps = walk.steps
-    p = np.array([path[st.edge] for st in steps], np.int64)
-    g = np.asarray(cascade.path_transform[p], np.float64)
-    path_r = np.exp(1j * g[:, 2]).tolist()
-    path_p = (g[:, 1] + 1j * g[:, 0]).tolist()
-    path_d = (np.asarray(cascade.path_steps[p], np.float64) / cascade.fps).tolist()
-    fE, fSinv, fS, fEinv, fe, fs = (cascade.f_E, cascade.f_Sinv, cascade.f_S, cascade.f_Einv, cascade.f_e,
-                                    cascade.f_s)
-    Rr, Rp, dt = 1.0 + 0j, 0j, 0.0
-    for st, tr, tp, d in zip(steps, path_r, path_p, path_d):
-        fb, tb = int(cascade.edge_from_base[st.edge]), int(cascade.edge_to_base[st.edge])
-        kx, ky = int(choice[st.node_from]), int(choice[st.node_to])
-        if st.forward:  # E o P o S^-1, e + d - s
-            a, b = fb + kx, tb + ky
-            A0, A1, B0, B1 = complex(fE.r[a]), complex(fE.p[a]), tr, tp
-            C0, C1 = complex(fSinv.r[b]), complex(fSinv.p[b])
-            s = float(fe[a]) + d - float(fs[b])
-        else:  # S o P^-1 o E^-1, -(e + d - s)
-            a, b = tb + kx, fb + ky
-            rc = tr.conjugate()
-            A0, A1, B0, B1 = complex(fS.r[a]), complex(fS.p[a]), rc, -rc * tp
-            C0, C1 = complex(fEinv.r[b]), complex(fEinv.p[b])
-            s = -(float(fe[b]) + d - float(fs[a]))
-        r = A0 * B0
-        pp = A1 + A0 * (B1 + B0 * C1)
-        Rp = Rp + Rr * pp
-        Rr = Rr * (r * C0)
-        dt = dt + s
+    edge = np.array([st.edge for st in steps], np.int64)
+    forward = np.array([st.forward for st in steps], np.bool_)
+    node_from = np.array([st.node_from for st in steps], np.int64)
+    node_to = np.array([st.node_to for st in steps], np.int64)
+    c = cascade
+    Rr, Rp, dt = kernels.walk_transform(
+        edge, forward, node_from, node_to, np.ascontiguousarray(choice, np.int64),
+        np.ascontiguousarray(path, np.int64), c.edge_from_base, c.edge_to_base, c.f_E.r, c.f_E.p, c.f_Sinv.r,
+        c.f_Sinv.p, c.f_S.r, c.f_S.p, c.f_Einv.r, c.f_Einv.p, c.f_e, c.f_s, c.path_transform, c.path_steps,
+        float(c.fps))
     Rr, Rp, dt = np.complex128(Rr), np.complex128(Rp), np.float64(dt)
     return np.array([float(_score(config, Rr, Rp, dt)), abs(Rp), abs(np.angle(Rr)), abs(dt)])
 
