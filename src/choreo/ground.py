@@ -70,9 +70,20 @@ def from_complex(c: np.ndarray) -> np.ndarray:
 
 
 def from_ground(g: np.ndarray) -> Transform2D:
-    """The transform of ground frames ``(..., 3)`` ``[x, z, heading]`` (local -> world)."""
+    """The transform of ground frames ``(..., 3)`` ``[x, z, heading]`` (local -> world).
+
+    ``r = exp(i heading)``, ``p = z + i x``; for more than one frame by a compiled loop
+    (:func:`choreo.kernels.ground_transforms`, the same bits: numpy's complex ``exp`` is several
+    times slower than ``cos`` and ``sin``), for one frame numpy scalars."""
     g = np.asarray(g, dtype=float)
-    return Transform2D(np.exp(1j * g[..., 2]), g[..., 1] + 1j * g[..., 0])
+    if g.ndim < 2 or g.shape[-1] != 3:
+        return Transform2D(np.exp(1j * g[..., 2]), g[..., 1] + 1j * g[..., 0])
+    from . import kernels  # (numba, imported on first use: command-line start-up does without)
+
+    flat = np.ascontiguousarray(g.reshape(-1, 3))
+    r, p = np.empty(len(flat), complex), np.empty(len(flat), complex)
+    kernels.ground_transforms(flat, r, p)
+    return Transform2D(r.reshape(g.shape[:-1]), p.reshape(g.shape[:-1]))
 
 
 def to_ground(t: Transform2D) -> np.ndarray:

@@ -29,7 +29,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
   the offset blending and the world positions of assembly (:mod:`choreo.skeleton`,
   :mod:`choreo.graph`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over joint
-  positions (edited positions, the time warp's activity, foot slide).
+  positions (edited positions, the time warp's activity, foot slide); :func:`ground_transforms`,
+  ground frames as floor transforms (:func:`choreo.ground.from_ground`).
 * :func:`penetrations`: the interpenetration test, every pair of bodies frame by frame on the
   scene clock (:func:`choreo.editing.find_interpenetrations`).
 
@@ -871,6 +872,16 @@ def place_poses(table_xz, table_y, frames, blended, fk, r, p):
 
 
 @njit(cache=True, nogil=True)
+def ground_transforms(g, r, p):
+    """Ground frames ``g (n, 3)`` ``[x, z, heading]`` as floor transforms (:func:`choreo.ground.from_ground`):
+    ``r = cos h + i sin h`` (the bits of numpy's ``exp(i h)``) and ``p = z + i x``, into ``r``, ``p`` ``(n,)``."""
+    for n in range(g.shape[0]):
+        h = g[n, 2]
+        r[n] = complex(math.cos(h), math.sin(h))
+        p[n] = complex(g[n, 1], g[n, 0])
+
+
+@njit(cache=True, nogil=True)
 def ground_edit(pos, mr, mp, out):
     """:func:`choreo.editing.apply_ground_edit`: every frame ``f`` of ``pos (F, J, 3)`` moved on
     the floor by the transform ``(mr[f], mp[f])`` (complex ``z + i x``; heights kept), into ``out``."""
@@ -1157,6 +1168,7 @@ def warm_up() -> None:
     place_poses(table_xz, table_y, np.zeros(2, i64), np.zeros(2, i64), pos, np.ones(2, np.complex128),
                 np.zeros(2, np.complex128))
     ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128), pos.copy())
+    ground_transforms(np.zeros((2, 3)), np.empty(2, np.complex128), np.empty(2, np.complex128))
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
     one = np.ones(1, i64)
