@@ -110,6 +110,7 @@ are generated or in which batch.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import time
 from collections import defaultdict, deque
@@ -2043,9 +2044,14 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
     results = mp.Queue()
     next_block = mp.Value("q", 0)
     procs = [mp.Process(target=_worker, args=(ctx, blocks, next_block, results), daemon=True) for _ in range(w)]
-    for p in procs:
-        p.start()
+    # the parent's objects out of the collector's reach while the workers run: a worker's full
+    # collection would otherwise walk (and, writing their headers, copy) all 150,000 of them
+    gc.freeze()
+    started = []
     try:
+        for p in procs:
+            p.start()
+            started.append(p)
         done: dict[int, list[_Record]] = {}
         want = 0
         while want < len(blocks):
@@ -2068,12 +2074,13 @@ def _candidate_records(ctx: _CandidateContext, n: int, workers: int, progress: P
                     progress(blocks[want][1], n, "candidates")
                 want += 1
     finally:
-        for p in procs:
+        for p in started:
             if p.is_alive():
                 p.terminate()
-        for p in procs:
+        for p in started:
             p.join()
         results.close()
+        gc.unfreeze()
 
 
 def _pair_lo(cascade: Cascade, node_choice: np.ndarray, node_clips) -> np.ndarray:
