@@ -18,12 +18,24 @@ working tree against commit ``REV``'s package in one process, one worker, altern
 separate runs to compare code.
 
     .venv/bin/python benchmarks/bench_synthesis.py --against REV [--ab-n 60] [--rounds 3] [--example three_people]
+
+``--wall-against REV`` runs Table 3's generation (``--n`` candidates, ``--workers``) of ``REV``'s
+package and of the working tree alternately, each run in a fresh process (as a user's first
+``generate`` runs: tables built, compiled code loaded, workers forked), and prints each side's
+``total`` (the wall clock of Table 3) per round.  The first use of ``REV``'s package compiles its
+kernels (untimed, about 13 s).
+
+    .venv/bin/python benchmarks/bench_synthesis.py --wall-against REV [--n 1000] [--workers 2] [--rounds 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
+import tarfile
 import time
 from pathlib import Path
 
@@ -77,6 +89,62 @@ def against(rev: str, n: int, rounds: int, example: str) -> int:
     return 0
 
 
+_WALL_CHILD = r"""
+import json, sys, time
+from pathlib import Path
+from choreo import config, database, kernels, preprocess, spec, synthesis
+db, _ = database.load_or_build(config.data_path(), config.cache_path())
+pre = preprocess.load_or_build(db, config.cache_path())
+scene = spec.load_scene(Path(sys.argv[1]), spec.Vocabulary.from_database(db))
+n, workers = int(sys.argv[2]), int(sys.argv[3])
+if n == 0:  # compile or load the kernels only
+    kernels.warm_up()
+    sys.exit(0)
+r = synthesis.generate(scene, db, pre.graph, pre.paths, n=n, seed=0, workers=workers)
+print(json.dumps(r.timing))
+"""
+
+
+def wall_against(rev: str, n: int, workers: int, rounds: int, example: str) -> int:
+    """Table 3's generation of ``rev`` and of the working tree, alternating, each in a fresh process."""
+    import tempfile
+
+    from choreo import config
+
+    print(describe())
+    repo = Path(__file__).resolve().parents[1]
+    path = repo / "examples" / f"{example}.yaml"
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = Path(tmp) / "src.tar"
+        with archive.open("wb") as f:
+            subprocess.run(["git", "-C", str(repo), "archive", "--format=tar", rev, "src/choreo"], stdout=f, check=True)
+        with tarfile.open(archive) as tar:
+            tar.extractall(tmp, filter="data")
+        env = dict(os.environ, CHOREO_DATA=str(config.data_path()), CHOREO_CACHE=str(config.cache_path()))
+        sides = {f"baseline {rev}": str(Path(tmp) / "src"), "working tree": str(repo / "src")}
+
+        def run(src: str, count: int) -> dict[str, float]:
+            done = subprocess.run([sys.executable, "-c", _WALL_CHILD, str(path), str(count), str(workers)],
+                                  env=dict(env, PYTHONPATH=src), capture_output=True, text=True)
+            if done.returncode != 0:
+                raise SystemExit(f"{src}: generation failed:\n{done.stderr[-2000:]}")
+            return json.loads(done.stdout.strip().splitlines()[-1]) if count else {}
+
+        for src in sides.values():  # kernels compiled (REV's: once, into the temporary folder) or loaded
+            run(src, 0)
+        timing: dict[str, list[dict[str, float]]] = {k: [] for k in sides}
+        for _ in range(rounds):
+            for label, src in sides.items():
+                timing[label].append(run(src, n))
+    print(f"\nTable 3 generation, {example}, {n} candidates, {workers} workers, {rounds} alternating rounds, "
+          "a fresh process each: total s (CPU s summed over the workers: selection, assembly, editing, pruning)")
+    for label, ts in timing.items():
+        rows = "   ".join(f"{t['total']:.2f} ({t['motion_selection']:.2f}, {t['assembly']:.2f}, "
+                           f"{t['motion_editing']:.2f}, {t['pruning']:.2f})" for t in ts)
+        print(f"  {label:24s} best {min(t['total'] for t in ts):6.2f}   rounds: {rows}")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="candidates for Table 3")
@@ -88,11 +156,15 @@ def main() -> int:
     ap.add_argument("--baseline-n", type=int, default=200, help="candidates of the 1-worker baseline")
     ap.add_argument("--against", metavar="REV", help="time whole candidates against this commit instead (see above)")
     ap.add_argument("--ab-n", type=int, default=60, help="candidates per round with --against")
-    ap.add_argument("--rounds", type=int, default=3, help="rounds with --against")
-    ap.add_argument("--example", default="three_people", help="example with --against")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds with --against / --wall-against")
+    ap.add_argument("--example", default="three_people", help="example with --against / --wall-against")
+    ap.add_argument("--wall-against", metavar="REV",
+                    help="Table 3's generation against this commit, alternating fresh processes (see above)")
     args = ap.parse_args()
     if args.against:
         return against(args.against, args.ab_n, args.rounds, args.example)
+    if args.wall_against:
+        return wall_against(args.wall_against, args.n, args.workers, args.rounds, args.example)
 
     from choreo import config
     from choreo.database import load_or_build

@@ -1,6 +1,6 @@
 """Compiled loops (numba) for the per-candidate hot spots of scene synthesis.
 
-A candidate of the three-person example is sampled, assembled and edited in about 20 ms; at
+A candidate of the three-person example is sampled, assembled and edited in 12-18 ms here; at
 that size most of numpy's time goes to the calls themselves (a gather, a multiply, a comparison,
 each its own pass over arrays of a few thousand entries, with temporaries).  The loops here fuse
 such chains.  numba compiles them without fast-math (no reassociation, no fused multiply-adds),
@@ -84,15 +84,14 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
         row = rows[min(max(kx[n], 0), nr - 1)]
         idx[n] = min(max(np.int64(u_node[n] * row.cnt) + row.lo, 0), ne - 1)
     at = np.empty(N if ng else 0, np.int64)  # the edge row of each sample
-    for n in range(N):
+    for n in range(N):  # (the node table is small: its gather rides along)
         e = entries[idx[n]]
         k[n] = e.k
+        nd = nodes[e.k]
+        nd_r[n], nd_p[n], nd_t[n] = nd.r, nd.p, nd.t
         if ng:
             j[n] = np.int64(u_edge[n] * np.float64(e.cnt))
             at[n] = min(max(np.int64(e.clo) + j[n], 0), ng - 1)
-    for n in range(N):
-        nd = nodes[k[n]]
-        nd_r[n], nd_p[n], nd_t[n] = nd.r, nd.p, nd.t
     for n in range(len(at)):
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
