@@ -517,3 +517,32 @@ def test_assemble_positions_are_the_assembled_motions_forward_kinematics(real):
     assert assemble_positions(db, []) == []
     with pytest.raises(ValueError, match="origins"):
         assemble_positions(db, sequences, origins=origins[:2])
+
+
+def test_assembled_ground_is_the_alignments_composed_frame_by_frame(real):
+    # the reference: the alignment A composed jump by jump with numpy transforms; A o g(f) per frame
+    from choreo.graph import assemble_ground
+    from choreo.ground import compose, from_ground, inverse, to_ground
+
+    db, g = real
+    succ = successor_ground(db.ground, db.take_start, db.take_stop)
+    rng = np.random.default_rng(11)
+    ends = db.take_stop[:30] - 1
+    for trial in range(20):
+        pieces = [np.arange(a, min(a + int(rng.integers(1, 40)), db.n_frames))
+                  for a in rng.integers(0, db.n_frames - 40, int(rng.integers(1, 6)))]
+        if trial % 2:
+            pieces.insert(1, ends[trial:trial + 3])  # off take ends: extrapolated successors
+        frames = np.concatenate(pieces)
+        origin = None if trial % 3 == 0 else rng.uniform(-3, 3, 3)
+        A = from_ground(np.zeros(3)) if origin is None else compose(from_ground(origin), inverse(from_ground(db.ground[frames[0]])))
+        want = []
+        for k, f in enumerate(frames):
+            take = np.searchsorted(db.take_stop, [frames[k - 1], f], side="right") if k else None
+            if k and (f != frames[k - 1] + 1 or take[0] != take[1]):
+                A = compose(A, compose(from_ground(succ[frames[k - 1]]), inverse(from_ground(db.ground[f]))))
+            want.append(to_ground(compose(A, from_ground(db.ground[f]))))
+        got = assemble_ground(db, frames, origin)
+        want = np.array(want)
+        np.testing.assert_allclose(got[:, :2], want[:, :2], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(np.angle(np.exp(1j * (got[:, 2] - want[:, 2]))), 0, atol=1e-12)

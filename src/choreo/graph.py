@@ -93,7 +93,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from . import cache, kernels
-from .ground import Transform2D, compose, from_ground, inverse, to_ground
+from .ground import compose, from_ground, inverse, to_ground
 from .rotations import qconj, qmul
 from .skeleton import Motion, forward_kinematics, forward_positions
 
@@ -1131,46 +1131,27 @@ def _assembled_ground(db, frames: np.ndarray, starts: np.ndarray, origins: Seque
     Returns where the frames jump, ``jpos (m,)`` (``frames[k-1] -> frames[k]`` inside a
     sequence, within a take or across takes), where each jump's sequence ends ``(m,)``
     (exclusive), the take of every frame ``(n,)`` and the assembled ground frames ``(n, 3)``.
-    Each sequence's alignments are accumulated on a row of their own (one row per sequence,
-    padded), in the order and with the operations of one sequence alone.
+    Each sequence is assembled on its own, with the operations of one sequence alone
+    (:func:`choreo.kernels.assembled_ground`: at a jump ``a -> b`` the stretch from ``b`` on is
+    aligned onto :func:`successor_ground` of ``a``).
     """
+    frames = np.ascontiguousarray(frames, dtype=np.int64)
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
     n, S = len(frames), len(starts)
     lengths = np.diff(np.append(starts, n))
     if S == 0 or lengths.min() <= 0:
         raise ValueError("assemble: no frames")
-    take = np.searchsorted(db.take_stop, frames, side="right")  # takes are contiguous and in order
-    jump = np.zeros(n, bool)
-    jump[1:] = (frames[1:] != frames[:-1] + 1) | (take[1:] != take[:-1])
-    jump[starts] = False
+    placed = np.array([o is not None for o in origins], bool)
+    at = np.zeros((S, 3))
+    for s, o in enumerate(origins):
+        if o is not None:
+            at[s] = np.asarray(o, dtype=float).reshape(3)
+    take, jump, ground = np.empty(n, np.int64), np.empty(n, bool), np.empty((n, 3))
+    kernels.assembled_ground(np.ascontiguousarray(db.ground, dtype=float), np.ascontiguousarray(db.take_start, np.int64),
+                             np.ascontiguousarray(db.take_stop, np.int64), frames, starts, lengths, placed, at,
+                             take, jump, ground)
     jpos = np.flatnonzero(jump)
-    seq = np.repeat(np.arange(S), lengths)
-    g = from_ground(db.ground[frames])
-    # alignment per stretch: A_0 = origin o g(f0)^-1 (or identity); A_k = A_{k-1} o succ(a) o g(b)^-1
-    r0, p0 = np.ones(S, complex), np.zeros(S, complex)
-    placed = [s for s, o in enumerate(origins) if o is not None]
-    if placed:
-        o = from_ground(np.array([origins[s] for s in placed], float))
-        first = starts[placed]
-        a0 = compose(o, inverse(Transform2D(g.r[first], g.p[first])))
-        r0[placed], p0[placed] = a0.r, a0.p
-    js = seq[jpos]
-    count = np.bincount(js, minlength=S)
-    col = np.arange(len(jpos)) - np.repeat(np.cumsum(count) - count, count) + 1  # column of each jump in its row
-    R = np.ones((S, int(count.max()) + 1), complex)
-    R[:, 0] = r0
-    Pr = np.zeros(R.shape, complex)
-    if len(jpos):
-        succ = from_ground(successor_ground_of(db.ground, db.take_start, db.take_stop, frames[jpos - 1]))
-        Jx = compose(succ, inverse(Transform2D(g.r[jpos], g.p[jpos])))
-        R[js, col] = Jx.r
-    cr = np.cumprod(R, axis=1)
-    if len(jpos):
-        Pr[js, col] = cr[js, col - 1] * Jx.p
-    cp = p0[:, None] + np.cumsum(Pr, axis=1)
-    c = np.cumsum(jump)
-    stretch = c - c[starts][seq]  # stretch of each frame inside its sequence
-    ground = to_ground(compose(Transform2D(cr[seq, stretch], cp[seq, stretch]), g))
-    return jpos, (starts + lengths)[js], take, ground
+    return jpos, (starts + lengths)[np.searchsorted(starts, jpos, side="right") - 1], take, ground
 
 
 def _inner_joints(parents: np.ndarray) -> np.ndarray:

@@ -30,7 +30,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
   :mod:`choreo.graph`).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over joint
   positions (edited positions, the time warp's activity, foot slide); :func:`ground_transforms`,
-  ground frames as floor transforms (:func:`choreo.ground.from_ground`).
+  ground frames as floor transforms (:func:`choreo.ground.from_ground`); :func:`assembled_ground`,
+  the ground frames of assembled motion (:func:`choreo.graph.assemble`).
 * :func:`penetrations`: the interpenetration test, every pair of bodies frame by frame on the
   scene clock (:func:`choreo.editing.find_interpenetrations`).
 
@@ -870,6 +871,73 @@ def place_poses(table_xz, table_y, frames, blended, fk, r, p):
 # --------------------------------------------------------------------------- joint positions
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _ground_rp(g, i):
+    """Ground frame ``g[i]`` ``[x, z, heading]`` as a floor transform ``(r, p)``."""
+    return complex(math.cos(g[i, 2]), math.sin(g[i, 2])), complex(g[i, 1], g[i, 0])
+
+
+@njit(cache=True, nogil=True)
+def assembled_ground(ground, take_start, take_stop, frames, starts, lengths, placed, origins, take, jump, out):
+    """The ground side of assembly (:func:`choreo.graph._assembled_ground`) for sequences laid one
+    after the other in ``frames``: sequence ``s`` is ``frames[starts[s] : starts[s] + lengths[s]]``,
+    placed on ``origins[s]`` where ``placed[s]``.  Writes every frame's take ``take``, whether a
+    jump lands on it ``jump`` (a frame that does not follow the one before in its take; never a
+    sequence's first) and its assembled ground frame ``out (n, 3)``.
+
+    Per sequence, the alignment starts as ``origin o g(f_0)^-1`` (or the identity) and at each
+    jump ``a -> b`` becomes ``A o succ(a) o g(b)^-1``, ``succ(a)`` the ground frame of the frame
+    after ``a`` (past its take's end, the last step repeated: ``g(a) o g(a-1)^-1 o g(a)``); each
+    frame's ground frame is ``A o g(f)``.  The rotation is a running product of the jumps', the
+    offset ``p_0`` plus a running sum (as the numpy original's cumulative product and sum)."""
+    nt = len(take_stop)
+    for s in range(len(starts)):
+        a0, n = starts[s], lengths[s]
+        if placed[s]:
+            o_r = complex(math.cos(origins[s, 2]), math.sin(origins[s, 2]))
+            o_p = complex(origins[s, 1], origins[s, 0])
+            g_r, g_p = _ground_rp(ground, frames[a0])
+            rc = g_r.conjugate()
+            ip = -rc * g_p
+            r0, p0 = o_r * rc, o_p + o_r * ip
+        else:
+            r0, p0 = 1.0 + 0j, 0j
+        cr, acc = r0, 0j
+        for k in range(a0, a0 + n):
+            f = frames[k]
+            lo, hi = 0, nt  # the take: how many take stops are <= f
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if take_stop[mid] <= f:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            take[k] = lo
+            jump[k] = k > a0 and (f != frames[k - 1] + 1 or lo != take[k - 1])
+            if jump[k]:
+                a, ta = frames[k - 1], take[k - 1]
+                if a + 1 < take_stop[ta]:
+                    s_r, s_p = _ground_rp(ground, a + 1)
+                else:  # succ(a) = here o (prev^-1 o here), as a ground frame
+                    h_r, h_p = _ground_rp(ground, a)
+                    q_r, q_p = _ground_rp(ground, max(a - 1, take_start[ta]))
+                    qc = q_r.conjugate()
+                    st_r, st_p = qc * h_r, -qc * q_p + qc * h_p
+                    c_r, c_p = h_r * st_r, h_p + h_r * st_p
+                    hh = math.atan2(c_r.imag, c_r.real)
+                    s_r, s_p = complex(math.cos(hh), math.sin(hh)), complex(c_p.real, c_p.imag)
+                g_r, g_p = _ground_rp(ground, f)
+                rc = g_r.conjugate()
+                ip = -rc * g_p
+                j_r, j_p = s_r * rc, s_p + s_r * ip
+                acc = acc + cr * j_p
+                cr = cr * j_r
+            g_r, g_p = _ground_rp(ground, f)
+            a_p = p0 + acc
+            r, q = cr * g_r, a_p + cr * g_p
+            out[k, 0], out[k, 1], out[k, 2] = q.imag, q.real, math.atan2(r.imag, r.real)
+
+
 @njit(cache=True, nogil=True)
 def ground_transforms(g, r, p):
     """Ground frames ``g (n, 3)`` ``[x, z, heading]`` as floor transforms (:func:`choreo.ground.from_ground`):
@@ -1168,6 +1236,8 @@ def warm_up() -> None:
                 np.zeros(2, np.complex128))
     ground_edit(pos, np.ones(2, np.complex128), np.zeros(2, np.complex128), pos.copy())
     ground_transforms(np.zeros((2, 3)), np.empty(2, np.complex128), np.empty(2, np.complex128))
+    assembled_ground(np.zeros((2, 3)), one, np.array([2], i64), np.zeros(2, i64), one, np.array([2], i64),
+                     np.ones(1, np.bool_), np.zeros((1, 3)), np.empty(2, i64), np.empty(2, np.bool_), np.empty((2, 3)))
     part_speeds(pos, np.zeros(1, i64), 0, t)
     planted_slides(pos, t, pos, t, np.zeros(1, i64), 0.2, 0.05)
     one = np.ones(1, i64)
