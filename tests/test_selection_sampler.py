@@ -3,13 +3,16 @@
 The reference below is the sampler written straightforwardly: each step's CSR recomputed from
 the current masks, every path gathered from the whole transition table's packs, every node
 row gathered on its own, the samples' walks composed with numpy (products rounded term by term,
-:func:`cmul`), the winner's closure with numpy scalars.  The fast sampler must consume the same
+:func:`cmul`), every sample scored in numpy (:func:`sample_scores`), the winner's closure with
+numpy scalars.  The fast sampler must consume the same
 random numbers and make the same choices, sample for sample: on real scenes, select_motions
 gives the same Selection with either.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 from collections import defaultdict
 
 import numpy as np
@@ -30,6 +33,20 @@ def cmul(a, b):
     out.real = a.real * b.real - a.imag * b.imag
     out.imag = a.real * b.imag + a.imag * b.real
     return out
+
+
+_LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
+_LIBM.atan2f.restype, _LIBM.atan2f.argtypes = ctypes.c_float, (ctypes.c_float, ctypes.c_float)
+_atan2f = np.vectorize(_LIBM.atan2f, otypes=[np.float32])
+
+
+def sample_scores(config, r, p, t):
+    """Eq. 3 of float32 walks as numpy computes it, with the C library's ``atan2f`` for the angle:
+    numpy's float32 ``arctan2`` is ``atan2f`` except on CPUs where it has a vector version of its
+    own (AVX-512), whose last bits differ; the sampler calls ``atan2f``."""
+    r = np.asarray(r, np.complex64)
+    angle = _atan2f(r.imag, r.real).astype(np.float32)
+    return np.abs(np.asarray(p, np.complex64)) + config.w_angle * np.abs(angle) + config.w_time * np.abs(t)
 
 
 def reference_walk_closure(cascade, walk, choice, path, config):
@@ -102,7 +119,7 @@ def reference_sample_cycle(cascade, ci, choice, path, masks, rng, N, config, tim
         Rp = Rp + cmul(Rr, np.take(npp, k[y]))
         Rr = cmul(Rr, np.take(nr, k[y]))
         Rt = Rt + np.take(nt, k[y])
-    xi = syn._score(config, Rr, Rp, Rt)
+    xi = sample_scores(config, Rr, Rp, Rt)
     n_valid = N
     if valid is not None:
         xi = np.where(valid, xi, np.inf)
@@ -208,3 +225,55 @@ def test_prepare_selection_builds_every_table_selection_reads(real_database, nam
     for seed in range(4):
         select_motions(cas, np.random.default_rng(seed), SynthesisConfig(samples_per_cycle=500))
     assert {c: set(getattr(cas, c)) - before[c] for c in caches} == {c: set() for c in caches}
+
+
+def test_best_sample_is_numpys_argmin_of_the_score():
+    """kernels.best_sample skips the arctangent of samples whose lower bound rules them out; it
+    must still return numpy's argmin of the float32 score, ties to the first, on walks of every
+    kind: near ties, exact ties, rotations past +-pi/2, zero and tiny rotations, invalid samples,
+    all invalid, non-finite values."""
+    from choreo import kernels
+
+    config = SynthesisConfig()
+    wa, wt = np.float32(config.w_angle), np.float32(config.w_time)
+    rng = np.random.default_rng(7)
+
+    def check(r, p, t, valid):
+        r, p, t = r.astype(np.complex64), p.astype(np.complex64), t.astype(np.float32)
+        xi = sample_scores(config, r, p, t)
+        assert xi.dtype == np.float32
+        if valid is not None:
+            xi = np.where(valid, xi, np.inf)
+        flags = np.ones(1, bool) if valid is None else np.reshape(valid, -1)
+        assert kernels.best_sample(r, np.abs(p), t, flags, wa, wt) == int(np.argmin(xi))
+
+    N = 5000
+    for trial in range(200):
+        spread = 10.0 ** rng.uniform(-7, 0.5)
+        theta = rng.normal(0, spread, N) + (np.pi if trial % 5 == 0 else 0)  # some walks turned around
+        r = np.exp(1j * theta) * (1 + rng.normal(0, 1e-6, N))
+        p = (rng.normal(0, spread, N) + 1j * rng.normal(0, spread, N)) * (trial % 3 > 0)
+        t = rng.normal(0, spread, N) * (trial % 4 > 0)
+        if trial % 7 == 0:  # exact ties: repeated samples
+            pick = rng.integers(0, 50, N)
+            r, p, t = r[pick], p[pick], t[pick]
+        valid = None if trial % 2 else rng.random(N) < 0.3
+        check(r, p, t, valid)
+    z = np.zeros(N)
+    for trial in range(50):  # near ties between turned walks (where the bound is loose) and straight ones
+        theta = np.where(np.arange(N) % 2, rng.uniform(0.2, 2.5), 0.0) + rng.normal(0, 1e-7, N)
+        target = 3.0 + rng.normal(0, 1e-6, N)  # every score within a few float32 steps of 3
+        p = target - config.w_angle * np.abs(theta)
+        check(np.exp(1j * theta), p + 0j, z, None if trial % 2 else rng.random(N) < 0.5)
+    check(np.ones(N), z, z, None)  # all equal: the first
+    check(np.ones(N), z, z, np.zeros(N, bool))  # all invalid: the first
+    check(np.ones(N), z, z, np.array(True))  # one check for all samples
+    tiny = np.full(N, 1e-42)
+    check(np.exp(1j * np.float32(1e-40) * np.arange(N)), tiny * np.arange(N)[::-1], z, None)
+    for bad in (np.nan, np.inf):
+        r = np.exp(1j * rng.normal(0, 0.1, N))
+        p = rng.normal(0, 0.1, N) + 0j
+        p[N // 2] = bad
+        check(r, p, z, None)
+        r[N // 3] = bad
+        check(r, p, z, None)

@@ -15,6 +15,7 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
   gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`);
+  :func:`best_sample`, the sample of least closure error (numpy's score and argmin, few arctangents);
   :func:`path_rows`, the rows of connecting paths they gather from; :func:`walk_transform`, the
   winner's walk in double precision.
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
@@ -207,6 +208,65 @@ def compose_step(Rr, Rp, Rt, gr, gp, gt, nr, np_, nt):
         r0, p0, t0, r1, p1, t1 = gr[0], gp[0], gt[0], nr[0], np_[0], nt[0]
         for n in range(N):
             Rr[n], Rp[n], Rt[n] = _compose(Rr[n], Rp[n], Rt[n], r0, p0, t0, r1, p1, t1)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _xi(r, ap, t, ok, wa, wt):
+    """Eq. 3 of one sample in float32, as numpy computes ``|p| + w_a |angle(r)| + w_t |dt|`` from
+    float32 arrays (``atan2f``: numpy's float32 ``arctan2`` where it has no vector version of it);
+    ``inf`` where not ``ok``."""
+    if not ok:
+        return np.float32(np.inf)
+    return (ap + wa * abs(math.atan2(r.imag, r.real))) + wt * abs(t)
+
+
+@njit(cache=True, nogil=True)
+def best_sample(Rr, ap, Rt, valid, wa, wt):
+    """``argmin`` of Eq. 3's closure error over the samples of a cycle (:func:`_xi` of ``(Rr[n],
+    ap[n] = |Rp[n]|, Rt[n])``, ``inf`` where ``valid`` is false; ``valid`` per sample or one for
+    all), the first of equal minima as numpy's ``argmin``.  The same index as numpy's score
+    would give, with few arctangents: a lower bound of every sample's score, ``|angle r| >=
+    |sin angle r| = |Im r| / |r|`` (``>= pi/2`` where ``Re r < 0``) shrunk by 1e-6 to stay under
+    ``atan2f``'s rounding, put through the same float32 sum (rounding is monotone, the weights are
+    >= 0), rules out every sample whose bound exceeds the best exact score found so far.  Any
+    non-finite input: every sample scored exactly."""
+    N = len(Rr)
+    nv = len(valid)
+    lb = np.empty(N, np.float32)
+    lo, arg, exact = np.float32(np.inf), 0, False
+    for n in range(N):
+        r = Rr[n]
+        c, s = np.float64(r.real), np.float64(r.imag)
+        if not (math.isfinite(c) and math.isfinite(s) and math.isfinite(ap[n]) and math.isfinite(Rt[n])):
+            exact = True
+            break
+        rho = math.sqrt(c * c + s * s)
+        low = abs(s) / rho if rho > 0.0 else 0.0
+        if c < 0.0:
+            low = max(low, 0.5 * math.pi)
+        low = max(low * (1.0 - 1e-6) - 1e-30, 0.0)  # (1e-30: where atan2f's result is subnormal)
+        b = (ap[n] + wa * np.float32(low)) + wt * abs(Rt[n])
+        if not valid[n if nv > 1 else 0]:
+            b = np.float32(np.inf)
+        lb[n] = b
+        if b < lo:
+            lo, arg = b, n
+    if exact:  # numpy's argmin: the first NaN, else the first minimum
+        best, arg = np.float32(np.inf), 0
+        for n in range(N):
+            x = _xi(Rr[n], ap[n], Rt[n], valid[n if nv > 1 else 0], wa, wt)
+            if math.isnan(x):
+                return n
+            if x < best:
+                best, arg = x, n
+        return arg
+    best = _xi(Rr[arg], ap[arg], Rt[arg], valid[arg if nv > 1 else 0], wa, wt)
+    for n in range(N):
+        if lb[n] <= best:
+            x = _xi(Rr[n], ap[n], Rt[n], valid[n if nv > 1 else 0], wa, wt)
+            if x < best or (x == best and n < arg):
+                best, arg = x, n
+    return arg
 
 
 # --------------------------------------------------------------------------- banded solves
@@ -1209,6 +1269,7 @@ def warm_up() -> None:
         draw_entries(np.zeros(N, i64), np.zeros(1, ROW), np.zeros(1, ENTRY), np.zeros(1, XFORM), np.zeros(N),
                      np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
+    best_sample(c, f, f, np.ones(1, np.bool_), np.float32(1), np.float32(1))
     tf, st = np.zeros((1, 3), np.float32), np.zeros(1, np.int16)  # the transition table's arrays
     for forward in (True, False):
         path_rows(tf, st, one, 30.0, forward, np.zeros((1, 8), np.float32))

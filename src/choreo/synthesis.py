@@ -888,6 +888,7 @@ def _cycle_tables(cascade: Cascade, ci: int) -> tuple[tuple, list[tuple]]:
 _XFORM, _ROW, _ENTRY, _PAIR = kernels.XFORM, kernels.ROW, kernels.ENTRY, kernels.PAIR
 _NO_ROWS = np.zeros(0, _XFORM)  # the edge rows of a step whose edge is decided
 _NO_U = np.zeros(0)
+_ALL_VALID = np.ones(1, bool)
 
 
 def _transforms(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1147,15 +1148,15 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             P = cascade.path_rows(np.array([int(path[e])]), st.forward, out=np.zeros(1, _XFORM))
             G = P["r"].copy(), P["p"].copy(), P["t"].copy()
         kernels.compose_step(Rr, Rp, Rt, *G, *nd)
-    xi = _score(config, Rr, Rp, Rt)
     if valid is not None:
-        xi = np.where(valid, xi, np.inf)
-        n_valid = int(np.broadcast_to(valid, xi.shape).sum())  # a decided pair's one check holds for all N
+        n_valid = int(np.broadcast_to(valid, Rr.shape).sum())  # a decided pair's one check holds for all N
     else:
-        n_valid = N
+        n_valid, valid = N, _ALL_VALID
     if n_valid == 0:
         raise _Failed(ci)
-    best = int(np.argmin(xi))
+    # argmin of _score(config, Rr, Rp, Rt), invalid samples inf (the same index, few arctangents)
+    best = int(kernels.best_sample(Rr, np.abs(Rp), Rt, np.reshape(valid, -1),
+                                   np.float32(config.w_angle), np.float32(config.w_time)))
     for n, v in k.items():
         choice[n] = int(v if np.ndim(v) == 0 else v[best])
     for e in cyc.free_edges:
