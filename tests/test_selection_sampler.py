@@ -277,3 +277,27 @@ def test_best_sample_is_numpys_argmin_of_the_score():
         check(r, p, z, None)
         r[N // 3] = bad
         check(r, p, z, None)
+
+
+def test_uniform_is_the_generators_own_stream():
+    """kernels.uniform draws the sampler's random numbers four PCG64 states at a time: the same
+    doubles as Generator.random, bit for bit, and the generator left in the same state, so that
+    every later draw (integers, the next cycle's numbers) is the same too; other bit generators
+    go through Generator.random."""
+    from choreo import kernels
+
+    for seed in range(12):
+        for shape in [(3, 10000), (1,), (2,), (3,), (5, 3), (0,), (2, 9999), 7]:
+            a = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(seed,)))
+            b = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(seed,)))
+            a.random(seed)  # mid-stream, and (odd seeds) half of a 64-bit draw buffered for 32-bit integers
+            b.random(seed)
+            a.integers(0, 10, seed % 2)
+            b.integers(0, 10, seed % 2)
+            x, y = a.random(shape), kernels.uniform(b, shape)
+            assert x.shape == y.shape and x.dtype == y.dtype
+            assert (x.view(np.uint64) == y.view(np.uint64)).all()
+            assert a.bit_generator.state == b.bit_generator.state
+            assert (a.integers(0, 10, 5) == b.integers(0, 10, 5)).all()
+    a, b = np.random.Generator(np.random.SFC64(3)), np.random.Generator(np.random.SFC64(3))
+    assert (a.random(100) == kernels.uniform(b, 100)).all()

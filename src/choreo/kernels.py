@@ -15,7 +15,7 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
   gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`);
-  :func:`best_sample`, the sample of least closure error (numpy's score and argmin, few arctangents);
+  :func:`uniform` (:func:`pcg64_doubles`), its random numbers; :func:`best_sample`, the sample of least closure error (numpy's score and argmin, few arctangents);
   :func:`path_rows`, the rows of connecting paths they gather from; :func:`walk_transform`, the
   winner's walk in double precision.
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
@@ -47,7 +47,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 # --------------------------------------------------------------------------- motion selection
 
@@ -67,6 +69,101 @@ ENTRY = np.dtype([("k", np.int32), ("cnt", np.float32), ("clo", np.int32), ("_",
 #: A clip pair of an edge: first path in the transition table, number of paths, first row in the
 #: edge's :class:`choreo.synthesis._EdgeRows`.
 PAIR = np.dtype([("lo", np.int64), ("cnt", np.float64), ("clo", np.int64), ("_", np.int64)])
+
+
+@intrinsic
+def _muladd128(typingctx, ahi, alo, bhi, blo, chi, clo):
+    """``a * b + c`` mod 2**128 of unsigned 128-bit integers given as (high, low) 64-bit halves;
+    LLVM's own 128-bit arithmetic (numba has no 128-bit integer type)."""
+    u64 = types.uint64
+    sig = types.UniTuple(u64, 2)(u64, u64, u64, u64, u64, u64)
+
+    def codegen(context, builder, signature, args):
+        i128, i64 = ir.IntType(128), ir.IntType(64)
+        shift = ir.Constant(i128, 64)
+
+        def join(hi, lo):
+            return builder.or_(builder.shl(builder.zext(hi, i128), shift), builder.zext(lo, i128))
+
+        r = builder.add(builder.mul(join(args[0], args[1]), join(args[2], args[3])), join(args[4], args[5]))
+        hi, lo = builder.trunc(builder.lshr(r, shift), i64), builder.trunc(r, i64)
+        return context.make_tuple(builder, signature.return_type, (hi, lo))
+
+    return sig, codegen
+
+
+#: Lanes of :func:`pcg64_doubles`: consecutive states of one stream, each lane stepping by
+#: ``LANES`` at a time (the steps of one lane are a chain of 128-bit multiplies; interleaved
+#: lanes overlap them).
+LANES = 4
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pcg64_double(hi, lo):
+    """The double of a PCG64 state: XSL-RR output ``>> 11`` times ``2**-53``, as numpy's."""
+    x = hi ^ lo
+    rot = hi >> np.uint64(58)
+    x = (x >> rot) | (x << ((np.uint64(64) - rot) & np.uint64(63)))
+    return np.float64(x >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, nogil=True)
+def pcg64_doubles(lanes, jump, out):
+    """numpy's ``PCG64`` doubles, the same stream as ``Generator.random`` gives: ``out[n]`` from
+    the stream's state after ``n + 1`` steps.  ``lanes`` ``(LANES, 2)`` uint64: the (high, low)
+    halves of the states after 1 .. LANES steps; ``jump`` ``(4,)`` uint64: the multiplier and
+    increment (high, low) of LANES steps at once.  numpy draws one double after the other
+    through a function pointer, every step waiting for the last one's 128-bit multiply; here four
+    lanes at a time, in registers."""
+    ahi, alo, chi, clo = jump[0], jump[1], jump[2], jump[3]
+    h0, l0, h1, l1 = lanes[0, 0], lanes[0, 1], lanes[1, 0], lanes[1, 1]
+    h2, l2, h3, l3 = lanes[2, 0], lanes[2, 1], lanes[3, 0], lanes[3, 1]
+    N = len(out)
+    n = 0
+    while n + 4 <= N:
+        out[n] = _pcg64_double(h0, l0)
+        out[n + 1] = _pcg64_double(h1, l1)
+        out[n + 2] = _pcg64_double(h2, l2)
+        out[n + 3] = _pcg64_double(h3, l3)
+        h0, l0 = _muladd128(h0, l0, ahi, alo, chi, clo)
+        h1, l1 = _muladd128(h1, l1, ahi, alo, chi, clo)
+        h2, l2 = _muladd128(h2, l2, ahi, alo, chi, clo)
+        h3, l3 = _muladd128(h3, l3, ahi, alo, chi, clo)
+        n += 4
+    if n < N:
+        out[n] = _pcg64_double(h0, l0)
+    if n + 1 < N:
+        out[n + 1] = _pcg64_double(h1, l1)
+    if n + 2 < N:
+        out[n + 2] = _pcg64_double(h2, l2)
+
+
+_PCG64_MULTIPLIER = (0x2360ED051FC65DA4 << 64) | 0x4385DF649FCCF645  # numpy's (PCG's default)
+_U128, _U64 = (1 << 128) - 1, (1 << 64) - 1
+
+
+def uniform(rng: np.random.Generator, shape) -> np.ndarray:
+    """``rng.random(shape)``, the same numbers and the same state after, by :func:`pcg64_doubles`
+    where ``rng`` runs on numpy's ``PCG64`` (``default_rng``'s; others: ``rng.random``)."""
+    bg = rng.bit_generator
+    if type(bg) is not np.random.PCG64:
+        return rng.random(shape)
+    state = bg.state
+    s, inc = int(state["state"]["state"]), int(state["state"]["inc"])
+    lanes = np.empty((LANES, 2), np.uint64)
+    a, c = 1, 0
+    for q in range(LANES):
+        s = (s * _PCG64_MULTIPLIER + inc) & _U128
+        lanes[q] = s >> 64, s & _U64
+        a, c = (a * _PCG64_MULTIPLIER) & _U128, (c * _PCG64_MULTIPLIER + inc) & _U128
+    out = np.empty(shape)
+    pcg64_doubles(lanes, np.array([a >> 64, a & _U64, c >> 64, c & _U64], np.uint64), out.reshape(-1))
+    bg.advance(out.size)
+    if state["has_uint32"]:  # advance dropped the half draw buffered for 32-bit integers: put it back
+        after = bg.state
+        after["has_uint32"], after["uinteger"] = state["has_uint32"], state["uinteger"]
+        bg.state = after
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -1270,6 +1367,7 @@ def warm_up() -> None:
                      np.zeros(N), edge, idx.copy(), c, c.copy(), f, c.copy(), c.copy(), f.copy(), idx, idx.copy())
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     best_sample(c, f, f, np.ones(1, np.bool_), np.float32(1), np.float32(1))
+    uniform(np.random.default_rng(0), 5)
     tf, st = np.zeros((1, 3), np.float32), np.zeros(1, np.int16)  # the transition table's arrays
     for forward in (True, False):
         path_rows(tf, st, one, 30.0, forward, np.zeros((1, 8), np.float32))

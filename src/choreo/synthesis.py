@@ -1091,7 +1091,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
     valid: np.ndarray | None = None
     start = cyc.walk.start
     drawn = [y for y in (st.node_to for st in steps) if choice[y] < 0 and y != start]
-    u = iter(rng.random((len(drawn) + len(free_edges), N)))
+    u = iter(kernels.uniform(rng, (len(drawn) + len(free_edges), N)))  # = rng.random(...)
     if choice[start] >= 0:
         k[start] = int(choice[start])
     else:
