@@ -49,6 +49,7 @@ import math
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 # --------------------------------------------------------------------------- motion selection
@@ -90,6 +91,30 @@ def _muladd128(typingctx, ahi, alo, bhi, blo, chi, clo):
         return context.make_tuple(builder, signature.return_type, (hi, lo))
 
     return sig, codegen
+
+
+@intrinsic
+def _prefetch(typingctx, arr, i):
+    """Ask for the cache line of ``arr[i]`` (1-D) to be loaded (LLVM's ``prefetch``: a read, kept
+    in all cache levels); no effect on results."""
+    sig = types.void(arr, i)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            "llvm.prefetch.p0i8")
+        ptr = builder.bitcast(builder.gep(ary.data, [args[1]]), i8p)
+        builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+#: How many samples ahead the draws ask for the table rows they will gather: the tables of all
+#: edges (~40 MB for three_people) do not fit the caches together, so most gathers go to memory,
+#: and the out-of-order window alone keeps too few of them in flight (16-32 measured best here).
+_AHEAD = 24
 
 
 #: Lanes of :func:`pcg64_doubles`: consecutive states of one stream, each lane stepping by
@@ -176,7 +201,7 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
     and the path's transform ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's
     ``take(..., mode="clip")`` clips them; the outputs are plain arrays, so that numpy composes
     them at full speed.  Gathers in separate passes (a pass issues many independent reads: the
-    tables are larger than the caches).  No arithmetic but the products ``u * cnt``, so the same
+    tables are larger than the caches), each asking for its rows :data:`_AHEAD` samples ahead.  No arithmetic but the products ``u * cnt``, so the same
     numbers as numpy's."""
     nr, ne, ng, N = len(rows), len(entries), len(edge_rows), len(kx)
     for n in range(N):
@@ -184,6 +209,8 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
         idx[n] = min(max(np.int64(u_node[n] * row.cnt) + row.lo, 0), ne - 1)
     at = np.empty(N if ng else 0, np.int64)  # the edge row of each sample
     for n in range(N):  # (the node table is small: its gather rides along)
+        if n + _AHEAD < N:
+            _prefetch(entries, idx[n + _AHEAD])
         e = entries[idx[n]]
         k[n] = e.k
         nd = nodes[e.k]
@@ -192,6 +219,8 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
             j[n] = np.int64(u_edge[n] * np.float64(e.cnt))
             at[n] = min(max(np.int64(e.clo) + j[n], 0), ng - 1)
     for n in range(len(at)):
+        if n + _AHEAD < len(at):
+            _prefetch(edge_rows, at[n + _AHEAD])
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
 
@@ -207,6 +236,8 @@ def draw_paths(pairs, u, edge_rows, g_r, g_p, g_t, j):
         j[n] = np.int64(u[n] * pairs[n].cnt)
         at[n] = min(max(pairs[n].clo + j[n], 0), ng - 1)
     for n in range(len(pairs)):
+        if n + _AHEAD < len(pairs):
+            _prefetch(edge_rows, at[n + _AHEAD])
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t
 
