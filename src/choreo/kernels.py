@@ -397,6 +397,34 @@ def best_sample(Rr, ap, Rt, valid, wa, wt):
     return arg
 
 
+@njit(cache=True, nogil=True)
+def path_frames(trans, trans_ptr, trans_src, trans_dst, p, first, last):
+    """The frames of connecting path ``p`` of the transition table (:meth:`choreo.paths.PathTable.expand`):
+    from frame ``first`` on, each of its transitions ``trans[trans_ptr[p]:trans_ptr[p + 1]]``
+    (``trans_src[x] -> trans_dst[x]``) in turn, to frame ``last``; and the positions of the
+    frames that follow a transition.  Returns ``(frames, jumps)`` int64."""
+    lo, hi = trans_ptr[p], trans_ptr[p + 1]
+    n, cur = 0, first
+    for q in range(lo, hi):  # (a range that would run backwards is empty, as numpy's arange)
+        n += max(trans_src[trans[q]] + 1 - cur, 0)
+        cur = trans_dst[trans[q]]
+    n += max(last + 1 - cur, 0)
+    frames = np.empty(n, np.int64)
+    jumps = np.empty(hi - lo, np.int64)
+    n, cur = 0, first
+    for q in range(lo, hi):
+        a = trans_src[trans[q]]
+        for f in range(cur, a + 1):
+            frames[n] = f
+            n += 1
+        jumps[q - lo] = n
+        cur = trans_dst[trans[q]]
+    for f in range(cur, last + 1):
+        frames[n] = f
+        n += 1
+    return frames, jumps
+
+
 # --------------------------------------------------------------------------- banded solves
 
 
@@ -1399,6 +1427,8 @@ def warm_up() -> None:
     draw_paths(np.zeros(N, PAIR), np.zeros(N), np.zeros(1, XFORM), c, c.copy(), f, idx)
     best_sample(c, f, f, np.ones(1, np.bool_), np.float32(1), np.float32(1))
     uniform(np.random.default_rng(0), 5)
+    i32 = np.zeros(1, np.int32)
+    path_frames(i32, np.array([0, 1], i64), one, one, 0, 0, 0)
     tf, st = np.zeros((1, 3), np.float32), np.zeros(1, np.int16)  # the transition table's arrays
     for forward in (True, False):
         path_rows(tf, st, one, 30.0, forward, np.zeros((1, 8), np.float32))

@@ -183,20 +183,11 @@ class PathTable:
         s = self.paths(i, j)
         if not 0 <= k < s.stop - s.start:
             raise IndexError(f"pair ({i}, {j}) has {s.stop - s.start} paths, no path {k}")
-        p = s.start + k
-        seq = self.trans[self.trans_ptr[p]:self.trans_ptr[p + 1]]
-        cur = int(self.clip_last[i])
-        pieces, jumps, n = [], [], 0
-        for x in seq:
-            a, b = int(self.trans_src[x]), int(self.trans_dst[x])
-            pieces.append(np.arange(cur, a + 1))
-            n += a + 1 - cur
-            jumps.append(n)
-            cur = b
-        end = int(self.clip_first[j])
-        pieces.append(np.arange(cur, end + 1))
-        frames = np.concatenate(pieces)
-        return Expanded(frames, np.asarray(jumps, dtype=np.int64))
+        from . import kernels  # (numba: not imported with this module)
+
+        frames, jumps = kernels.path_frames(self.trans, self.trans_ptr, self.trans_src, self.trans_dst,
+                                            s.start + k, int(self.clip_last[i]), int(self.clip_first[j]))
+        return Expanded(frames, jumps)
 
     def summary(self) -> dict[str, Any]:
         """Figures for ``choreo db info``: pairs with at least one path, paths per pair (mean over
