@@ -32,7 +32,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 * :func:`ground_edit`, :func:`part_speeds`, :func:`planted_slides`: per-frame passes over joint
   positions (edited positions, the time warp's activity, foot slide); :func:`ground_transforms`,
   ground frames as floor transforms (:func:`choreo.ground.from_ground`); :func:`assembled_ground`,
-  the ground frames of assembled motion (:func:`choreo.graph.assemble`).
+  the ground frames of assembled motion (:func:`choreo.graph.assemble`); :func:`path_frames`, the
+  frames of a connecting path (:meth:`choreo.paths.PathTable.expand`).
 * :func:`penetrations`: the interpenetration test, every pair of bodies frame by frame on the
   scene clock (:func:`choreo.editing.find_interpenetrations`).
 
