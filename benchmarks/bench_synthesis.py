@@ -6,7 +6,9 @@ editing, ...) beside the paper's figures for the same example (Xeon E5-2680, 8 c
 
 Table 4: mean spatial and temporal Laplacian energy per frame over all candidates and over the
 best 8 (lowest ``spatial + temporal`` energy), for 1, 100, 1,000, 10,000 and 100,000 samples per
-cycle (``--samples`` to choose), each with the same seed, beside the paper's numbers.  Our
+cycle (``--samples`` to choose), each with the same seed, beside the paper's numbers; then the
+standard error of each all-candidate mean and the medians (a row's candidates are another sample
+of scenes: a step between rows is resolved only where it exceeds the standard errors).  Our
 energies are second differences of edited root trajectories per frame (m², s²), so their
 scale differs from the paper's; the trend across sample counts is what compares.
 
@@ -205,6 +207,7 @@ def main() -> int:
     print(f"\nTable 4, three_people, {args.table4_n} candidates per row (paper: 1000), mean energy per frame")
     print(f"{'samples':>8}{'all spatial':>14}{'all temporal':>14}{'top8 spatial':>14}{'top8 temporal':>14}"
           f"{'seconds':>9}   paper (all s, all t, top8 s, top8 t)")
+    spread = []
     for s in [int(x) for x in args.samples.split(",")]:
         t = time.perf_counter()
         r = generate(scene, db, pre.graph, pre.paths, n=args.table4_n, seed=args.seed,
@@ -216,6 +219,14 @@ def main() -> int:
         paper = PAPER_TABLE4.get(s)
         print(f"{s:>8}{np.nanmean(sp):>14.3e}{np.nanmean(tp):>14.3e}{np.nanmean(sp[best]):>14.3e}"
               f"{np.nanmean(tp[best]):>14.3e}{sec:>9.1f}   {paper if paper else '-'}", flush=True)
+        spread.append((s, *(np.nanstd(x, ddof=1) / np.sqrt(np.count_nonzero(np.isfinite(x))) for x in (sp, tp)),
+                       np.nanmedian(sp), np.nanmedian(tp)))
+    # each row's candidates are another sample of scenes: a step between rows is resolved only
+    # where it exceeds the rows' standard errors
+    print("\nTable 4's all-candidate columns: standard error of each mean, and the medians")
+    print(f"{'samples':>8}{'spatial SE':>14}{'temporal SE':>14}{'spatial p50':>14}{'temporal p50':>14}")
+    for s, *v in spread:
+        print(f"{s:>8}" + "".join(f"{x:>14.3e}" for x in v))
     return 0
 
 
