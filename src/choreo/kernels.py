@@ -230,14 +230,16 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
 def draw_paths(pairs, u, edge_rows, g_r, g_p, g_t, j):
     """A free edge's path between known candidates, for every sample ``n``: ``j[n] = trunc(u[n] *
     pairs[n].cnt)`` past the clip pair's first, the transform ``g_*[n]`` of row ``clo + j[n]``
-    of ``edge_rows`` (clipped, as numpy's ``take`` clips)."""
-    ng = len(edge_rows)
-    at = np.empty(len(pairs), np.int64)
-    for n in range(len(pairs)):
-        j[n] = np.int64(u[n] * pairs[n].cnt)
-        at[n] = min(max(pairs[n].clo + j[n], 0), ng - 1)
-    for n in range(len(pairs)):
-        if n + _AHEAD < len(pairs):
+    of ``edge_rows`` (clipped, as numpy's ``take`` clips); one pair for all samples where
+    ``pairs`` has length 1."""
+    ng, N, one = len(edge_rows), len(u), len(pairs) == 1
+    at = np.empty(N, np.int64)
+    for n in range(N):
+        pr = pairs[0] if one else pairs[n]
+        j[n] = np.int64(u[n] * pr.cnt)
+        at[n] = min(max(pr.clo + j[n], 0), ng - 1)
+    for n in range(N):
+        if n + _AHEAD < N:
             _prefetch(edge_rows, at[n + _AHEAD])
         g = edge_rows[at[n]]
         g_r[n], g_p[n], g_t[n] = g.r, g.p, g.t

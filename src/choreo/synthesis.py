@@ -1141,7 +1141,7 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
                 valid = ok if valid is None else valid & ok
                 # u * cnt < cnt, so the offset stays within the pair's paths (0 when it has none)
                 G, j = _transforms(N), np.empty(N, np.int64)
-                kernels.draw_paths(pr if pr.ndim else np.repeat(pr.reshape(1), N), next(u),
+                kernels.draw_paths(pr.reshape(-1), next(u),
                                    _edge_rows(cascade, e, st.forward).rows, *G, j)
                 chosen_p[e] = (pr["lo"], None, j)
         if G is None:  # a decided edge: its one path (one transform for all samples: length 1)
@@ -1149,7 +1149,8 @@ def _sample_cycle(cascade: Cascade, ci: int, choice: np.ndarray, path: np.ndarra
             G = P["r"].copy(), P["p"].copy(), P["t"].copy()
         kernels.compose_step(Rr, Rp, Rt, *G, *nd)
     if valid is not None:
-        n_valid = int(np.broadcast_to(valid, Rr.shape).sum())  # a decided pair's one check holds for all N
+        # (a decided pair's one check holds for all N)
+        n_valid = int(np.count_nonzero(valid)) if np.ndim(valid) else (N if valid else 0)
     else:
         n_valid, valid = N, _ALL_VALID
     if n_valid == 0:
@@ -1222,7 +1223,7 @@ def select_motions(cascade: Cascade, rng: np.random.Generator, config: Synthesis
                 t0 = time.perf_counter()
                 closure[ci], valid[ci] = _sample_cycle(cascade, ci, choice, path, masks, rng, N, config, timing)
                 t1 = time.perf_counter()
-                _fix(cascade, masks, choice, [n for n in cyc.walk.nodes[:-1] if masks[n].sum() > 1], fm)
+                _fix(cascade, masks, choice, [n for n in cyc.walk.nodes[:-1] if np.count_nonzero(masks[n]) > 1], fm)
                 t2 = time.perf_counter()
                 timing["motion_selection"] += t1 - t0
                 timing["pruning"] += t2 - t1
