@@ -578,3 +578,24 @@ def test_tracks_too_short_for_a_second_difference_are_edited():
     res = edit([c, d], [Interaction(0, 1, 1, 1, (1.0, 0.0, 0.0))])
     assert res.after.time[0] < 1e-6
     assert all(np.diff(t).min() >= EditConfig().min_step - 1e-12 for t in res.times)
+
+
+def test_unwrap_segments_is_numpys_unwrap_of_each_segment():
+    """The editor unwraps every track's headings in one compiled pass (kernels.unwrap_segments):
+    bit for bit numpy.unwrap of each track, on random walks, wrapped angles, jumps of exactly
+    +-pi and 2 pi and their neighbours, huge values, tiny steps, one-frame tracks."""
+    from choreo import kernels
+
+    rng = np.random.default_rng(11)
+    near = [np.pi, -np.pi, 2 * np.pi, np.nextafter(np.pi, 4), np.nextafter(np.pi, 0), 3 * np.pi]
+    for trial in range(600):
+        n = int(rng.integers(1, 200))
+        a = [np.cumsum(rng.normal(0, 2.0, n)), np.angle(np.exp(1j * np.cumsum(rng.normal(0, 0.3, n)))),
+             rng.choice([-np.pi, np.pi, 0.0, np.pi / 2, -3 * np.pi, 3 * np.pi], n), np.cumsum(rng.choice(near, n)),
+             rng.normal(0, 1e6, n), np.cumsum(rng.normal(0, 1e-3, n))][trial % 6]
+        cuts = np.sort(rng.choice(np.arange(1, n), size=min(3, n - 1), replace=False)) if n > 3 else []
+        starts = np.concatenate([[0], cuts, [n]]).astype(np.int64)
+        want = np.concatenate([np.unwrap(x) for x in np.split(a, starts[1:-1])])
+        got = np.empty(n)
+        kernels.unwrap_segments(a, starts, got)
+        assert want.view(np.int64).tolist() == got.view(np.int64).tolist()

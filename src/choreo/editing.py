@@ -729,7 +729,9 @@ class _Spatial:
                  times: np.ndarray | None = None) -> None:
         self.layout, self.con, self.cfg = layout, con, cfg
         n, m = layout.n, len(layout.interior)
-        self.theta0 = np.concatenate([np.unwrap(g) for g in layout.split(ground[:, 2])])
+        self.theta0 = np.empty(n)  # each track's headings unwrapped (numpy's unwrap, compiled)
+        kernels.unwrap_segments(np.ascontiguousarray(ground[:, 2], dtype=float),
+                                np.append(layout.starts, n).astype(np.int64), self.theta0)
         self.p0 = ground[:, 1] + 1j * ground[:, 0]
         self.L0t = layout.d2(self.theta0)
         self.L0p = layout.d2(self.p0)

@@ -33,7 +33,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
   positions (edited positions, the time warp's activity, foot slide); :func:`ground_transforms`,
   ground frames as floor transforms (:func:`choreo.ground.from_ground`); :func:`assembled_ground`,
   the ground frames of assembled motion (:func:`choreo.graph.assemble`); :func:`path_frames`, the
-  frames of a connecting path (:meth:`choreo.paths.PathTable.expand`).
+  frames of a connecting path (:meth:`choreo.paths.PathTable.expand`); :func:`unwrap_segments`,
+  numpy's ``unwrap`` of every track's headings (:class:`choreo.editing._Spatial`).
 * :func:`penetrations`: the interpenetration test, every pair of bodies frame by frame on the
   scene clock (:func:`choreo.editing.find_interpenetrations`).
 
@@ -426,6 +427,36 @@ def path_frames(trans, trans_ptr, trans_src, trans_dst, p, first, last):
         frames[n] = f
         n += 1
     return frames, jumps
+
+
+@njit(cache=True, nogil=True)
+def unwrap_segments(a, starts, out):
+    """``numpy.unwrap`` (period ``2 pi``) of each segment ``a[starts[i]:starts[i + 1]]`` into
+    ``out``, the same bits: jumps ``d`` of more than ``pi`` replaced by numpy's ``mod(d + pi, 2
+    pi) - pi`` (``pi`` for ``-pi`` on a rising jump), the corrections summed in order."""
+    period, high = 2.0 * np.pi, np.pi
+    for q in range(len(starts) - 1):
+        lo, hi = starts[q], starts[q + 1]
+        if hi <= lo:
+            continue
+        out[lo] = a[lo]
+        total = 0.0
+        for i in range(lo + 1, hi):
+            dd = a[i] - a[i - 1]
+            corr = 0.0  # (numpy's correction of a jump below pi, computed or not)
+            if not abs(dd) < high:
+                m = np.fmod(dd + high, period)  # numpy's float mod: fmod, moved to the divisor's sign
+                if m != 0.0:
+                    if m < 0.0:
+                        m += period
+                else:
+                    m = 0.0
+                ddmod = m - high
+                if ddmod == -high and dd > 0:
+                    ddmod = high
+                corr = ddmod - dd
+            total += corr
+            out[i] = a[i] + total
 
 
 # --------------------------------------------------------------------------- banded solves
@@ -1432,6 +1463,7 @@ def warm_up() -> None:
     uniform(np.random.default_rng(0), 5)
     i32 = np.zeros(1, np.int32)
     path_frames(i32, np.array([0, 1], i64), one, one, 0, 0, 0)
+    unwrap_segments(np.zeros(2), np.array([0, 2], i64), np.empty(2))
     tf, st = np.zeros((1, 3), np.float32), np.zeros(1, np.int16)  # the transition table's arrays
     for forward in (True, False):
         path_rows(tf, st, one, 30.0, forward, np.zeros((1, 8), np.float32))
