@@ -109,6 +109,7 @@ how much planted feet slide after editing (:func:`foot_slide`).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Sequence
 
@@ -604,8 +605,13 @@ class _Constraints(NamedTuple):
     d_ref: np.ndarray  # (n_8,) m
 
 
+@functools.lru_cache(maxsize=1)
 def _part_joints() -> dict[str, np.ndarray]:
-    return {p: np.array([CANONICAL.index(j) for j in joints]) for p, joints in BODY_PARTS.items()}
+    """Each body part's joints as indices into the canonical skeleton (read-only; made once)."""
+    out = {p: np.array([CANONICAL.index(j) for j in joints]) for p, joints in BODY_PARTS.items()}
+    for a in out.values():
+        a.setflags(write=False)
+    return out
 
 
 def _constraints(tracks: Sequence[Track], interactions: Sequence[Interaction], layout: _Layout) -> _Constraints:
