@@ -112,6 +112,7 @@ from __future__ import annotations
 import dataclasses
 import gc
 import json
+import math
 import time
 from collections import defaultdict, deque
 from collections.abc import Callable, Mapping, Sequence
@@ -1665,10 +1666,12 @@ def track_closure(cascade: Cascade, node_choice: np.ndarray, plans: Sequence[_Ch
         for n, off, _ in plan.spans:
             frames[(c, n)] = off
     out = np.zeros((len(cascade.order.cycles), 4))
-    # every (character, node) a walk visits, implied all at once
-    keys = sorted({(st.character, n) for cyc in cascade.order.cycles for st in cyc.walk.steps
-                   for n in (st.node_from, st.node_to)})
-    at = {key: i for i, key in enumerate(keys)}
+    # every (character, node) a walk visits, implied all at once (the list depends on the cascade only)
+    if ("closure_keys",) not in cascade._sampler_cache:
+        keys = sorted({(st.character, n) for cyc in cascade.order.cycles for st in cyc.walk.steps
+                       for n in (st.node_from, st.node_to)})
+        cascade._sampler_cache[("closure_keys",)] = (keys, {key: i for i, key in enumerate(keys)})
+    keys, at = cascade._sampler_cache[("closure_keys",)]
     m = len(keys)
     g, rr, rp, t = np.zeros((m, 3)), np.ones(m, complex), np.zeros(m, complex), np.zeros(m)
     for i, (c, n) in enumerate(keys):
@@ -1729,7 +1732,7 @@ def _metrics(cand: CandidateScene, cascade: Cascade, config: SynthesisConfig) ->
 
 def _r(x: float) -> float:
     x = float(x)
-    return float(f"{x:.6g}") if np.isfinite(x) else x
+    return float(f"{x:.6g}") if math.isfinite(x) else x
 
 
 def _round_tree(d):
