@@ -25,7 +25,7 @@ separate runs to compare code.
 package and of the working tree alternately, each run in a fresh process (as a user's first
 ``generate`` runs: tables built, compiled code loaded, workers forked), and prints each side's
 ``total`` (the wall clock of Table 3) per round.  The first use of ``REV``'s package compiles its
-kernels (untimed, about 13 s).
+kernels (untimed, about 20 s).
 
     .venv/bin/python benchmarks/bench_synthesis.py --wall-against REV [--n 1000] [--workers 2] [--rounds 3]
 """

@@ -535,7 +535,8 @@ def test_assembled_ground_is_the_alignments_composed_frame_by_frame(real):
             pieces.insert(1, ends[trial:trial + 3])  # off take ends: extrapolated successors
         frames = np.concatenate(pieces)
         origin = None if trial % 3 == 0 else rng.uniform(-3, 3, 3)
-        A = from_ground(np.zeros(3)) if origin is None else compose(from_ground(origin), inverse(from_ground(db.ground[frames[0]])))
+        A = (from_ground(np.zeros(3)) if origin is None
+             else compose(from_ground(origin), inverse(from_ground(db.ground[frames[0]]))))
         want = []
         for k, f in enumerate(frames):
             take = np.searchsorted(db.take_stop, [frames[k - 1], f], side="right") if k else None

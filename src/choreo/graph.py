@@ -1147,9 +1147,9 @@ def _assembled_ground(db, frames: np.ndarray, starts: np.ndarray, origins: Seque
         if o is not None:
             at[s] = np.asarray(o, dtype=float).reshape(3)
     take, jump, ground = np.empty(n, np.int64), np.empty(n, bool), np.empty((n, 3))
-    kernels.assembled_ground(np.ascontiguousarray(db.ground, dtype=float), np.ascontiguousarray(db.take_start, np.int64),
-                             np.ascontiguousarray(db.take_stop, np.int64), frames, starts, lengths, placed, at,
-                             take, jump, ground)
+    kernels.assembled_ground(np.ascontiguousarray(db.ground, dtype=float),
+                             np.ascontiguousarray(db.take_start, np.int64), np.ascontiguousarray(db.take_stop, np.int64),
+                             frames, starts, lengths, placed, at, take, jump, ground)
     jpos = np.flatnonzero(jump)
     return jpos, (starts + lengths)[np.searchsorted(starts, jpos, side="right") - 1], take, ground
 

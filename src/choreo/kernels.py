@@ -15,7 +15,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 * :func:`draw_entries`, :func:`draw_paths`, :func:`compose_step`: motion selection's draws,
   gathers and compositions, one walk step for all samples (:func:`choreo.synthesis._sample_cycle`);
-  :func:`uniform` (:func:`pcg64_doubles`), its random numbers; :func:`best_sample`, the sample of least closure error (numpy's score and argmin, few arctangents);
+  :func:`uniform` (:func:`pcg64_doubles`), its random numbers; :func:`best_sample`, the sample
+  of least closure error (numpy's score and argmin, few arctangents);
   :func:`path_rows`, the rows of connecting paths they gather from; :func:`walk_transform`, the
   winner's walk in double precision.
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
@@ -40,7 +41,7 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
 
 Compiled code is cached on disk next to this file (``cache=True``; numba falls back to a user
 cache folder where that is not writable), so only the first run after an install compiles
-(about 13 s here); :func:`warm_up` compiles or loads everything up front, as
+(about 20 s here); :func:`warm_up` compiles or loads everything up front, as
 :func:`choreo.synthesis.generate` does before it forks workers.
 """
 
@@ -119,9 +120,9 @@ def _prefetch(typingctx, arr, i):
 _AHEAD = 24
 
 
-#: Lanes of :func:`pcg64_doubles`: consecutive states of one stream, each lane stepping by
-#: ``LANES`` at a time (the steps of one lane are a chain of 128-bit multiplies; interleaved
-#: lanes overlap them).
+#: Lanes of :func:`pcg64_doubles` (written out for four): consecutive states of one stream, each
+#: lane stepping four states at a time (the steps of one lane are a chain of 128-bit multiplies;
+#: interleaved lanes overlap them).  Not a tuning knob: :func:`uniform` and the kernel agree on it.
 LANES = 4
 
 
@@ -203,8 +204,8 @@ def draw_entries(kx, rows, entries, nodes, u_node, u_edge, edge_rows, k, nd_r, n
     and the path's transform ``g_*[n]`` from row ``clo + j[n]``.  Indices are clipped as numpy's
     ``take(..., mode="clip")`` clips them; the outputs are plain arrays, so that numpy composes
     them at full speed.  Gathers in separate passes (a pass issues many independent reads: the
-    tables are larger than the caches), each asking for its rows :data:`_AHEAD` samples ahead.  No arithmetic but the products ``u * cnt``, so the same
-    numbers as numpy's."""
+    tables are larger than the caches), each asking for its rows :data:`_AHEAD` samples ahead.
+    No arithmetic but the products ``u * cnt``, so the same numbers as numpy's."""
     nr, ne, ng, N = len(rows), len(entries), len(edge_rows), len(kx)
     for n in range(N):
         row = rows[min(max(kx[n], 0), nr - 1)]

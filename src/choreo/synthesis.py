@@ -354,7 +354,8 @@ class Cascade:
     @cached_property
     def _sampler_cache(self) -> dict[tuple, Any]:
         """The sampler's tables per edge, cycle and walk step (:func:`_edge_rows`, :func:`_node_rows`,
-        :func:`_step_table`) and each node's constraints (:func:`_neighbours`), built on first use."""
+        :func:`_step_table`), each node's constraints (:func:`_neighbours`) and the (character,
+        node) pairs the walks visit (:func:`track_closure`), built on first use."""
         return {}
 
     @cached_property
