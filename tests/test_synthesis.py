@@ -355,6 +355,62 @@ def test_more_samples_per_cycle_close_cycles_better(real):
     assert means[3000] < means[100]
 
 
+def test_samples_beyond_one_pass_go_to_independent_passes_and_the_best_is_kept(real):
+    """With more samples than ``chain_samples``, selection makes several passes over the cycles
+    from the same generator and keeps the one whose Eq. 3 errors sum least: its first pass is
+    the single pass of ``chain_samples`` samples, so asking for more never closes worse."""
+    db, _, paths = real
+    scene = _scene(real, THREE_PLAYABLE)
+    config = SynthesisConfig(chain_samples=200)
+    _, cas = pruned_cascade(scene, db, paths, config)
+    gains = []
+    for i in range(6):
+        passes = np.random.default_rng(i)
+        singles = [select_motions(cas, passes, config, samples=200) for _ in range(3)]
+        sel = select_motions(cas, np.random.default_rng(i), config, samples=600)
+        totals = [s.closure[:, 0].sum() for s in singles]
+        best = singles[int(np.argmin(totals))]
+        np.testing.assert_array_equal(sel.node_choice, best.node_choice)
+        np.testing.assert_array_equal(sel.path, best.path)
+        np.testing.assert_array_equal(sel.closure, best.closure)
+        assert sel.closure[:, 0].sum() <= totals[0]
+        gains.append(totals[0] - sel.closure[:, 0].sum())
+    assert max(gains) > 0  # the later passes do win sometimes
+    # an uneven split: 201 samples in two passes of 101 and 100, drawn one after the other
+    passes = np.random.default_rng(9)
+    a, b = select_motions(cas, passes, config, samples=101), select_motions(cas, passes, config, samples=100)
+    sel = select_motions(cas, np.random.default_rng(9), config, samples=201)
+    best = a if a.closure[:, 0].sum() <= b.closure[:, 0].sum() else b
+    np.testing.assert_array_equal(sel.node_choice, best.node_choice)
+    with pytest.raises(ValueError, match="chain_samples"):
+        SynthesisConfig(chain_samples=0)
+
+
+def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypatch):
+    import choreo.synthesis as synthesis
+
+    db, _, paths = real
+    scene = _scene(real, THREE_PLAYABLE)
+    config = SynthesisConfig(chain_samples=100)
+    _, cas = pruned_cascade(scene, db, paths, config)
+    real_pass, calls = synthesis._select_pass, []
+
+    def flaky(cascade, rng, cfg, N, timing, fm):
+        calls.append(N)
+        if len(calls) in fail:
+            raise SynthesisError(f"pass {len(calls)} failed")
+        return real_pass(cascade, rng, cfg, N, timing, fm)
+
+    monkeypatch.setattr(synthesis, "_select_pass", flaky)
+    fail = {1}
+    sel = select_motions(cas, np.random.default_rng(4), config, samples=300)
+    assert calls == [100, 100, 100] and np.isfinite(sel.closure).all()
+    calls.clear()
+    fail = {1, 2, 3}
+    with pytest.raises(SynthesisError, match="pass 3 failed"):
+        select_motions(cas, np.random.default_rng(4), config, samples=300)
+
+
 def test_assembled_trajectories_close_exactly_as_sampled(real):
     """The node-frame closure of the sampler is what the assembled characters really do."""
     db, graph, paths = real

@@ -622,7 +622,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=_int_in(0), default=0, help="random seed (same inputs and seed, same output)")
     g.add_argument("--out", type=_path, required=True, help="output folder")
     g.add_argument("--samples", type=_int_in(1, 10_000_000, " samples per cycle"), default=None,
-                   help="samples per cycle (default 10,000, paper §4)")
+                   help="samples per cycle (default 10,000, paper §4); above 10,000 they are spread over "
+                        "passes of 10,000 and the pass that closes the cycles best is kept")
     g.add_argument("--workers", type=int, default=_default_workers(),
                    help="processes sharing the candidates (default: the CPU count; the output does not depend on it)")
     g.set_defaults(func=_generate)
