@@ -164,9 +164,9 @@ class SynthesisConfig:
     #: samples, because a cycle visited late whose free path has few choices cannot undo what
     #: earlier cycles decided, however many samples it draws (paper §6: "the improvement plateaus
     #: at about 10,000 to 20,000 samples per cycle").  Measured on three_people, 1000
-    #: candidates, seed 0 (``benchmarks/README.md``): 100,000 samples in one pass, all-candidate
+    #: candidates (Table 4 in ``benchmarks/README.md``): 100,000 samples in one pass, mean
     #: energies 1.84e-8 m^2 and 1.95e-7 s^2 per frame (10,000: 2.09e-8 and 1.79e-7); in 10 passes
-    #: of 10,000, 8.5e-9 and 5.4e-8.
+    #: of 10,000, 8.89e-9 and 5.21e-8 (seeds 1 and 2: 8.7e-9 and 5.7e-8, 8.2e-9 and 5.4e-8).
     chain_samples: int = 10_000
     w_angle: float = 1.12  # Eq. 3, m per rad
     w_time: float = 0.38  # Eq. 3, m per s
