@@ -147,6 +147,12 @@ def wall_against(rev: str, n: int, workers: int, rounds: int, example: str) -> i
     return 0
 
 
+def _standard_error(x: np.ndarray) -> float:
+    """Standard error of the mean of the finite values of ``x`` (NaN for fewer than two)."""
+    x = x[np.isfinite(x)]
+    return float(np.std(x, ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="candidates for Table 3")
@@ -219,8 +225,7 @@ def main() -> int:
         paper = PAPER_TABLE4.get(s)
         print(f"{s:>8}{np.nanmean(sp):>14.3e}{np.nanmean(tp):>14.3e}{np.nanmean(sp[best]):>14.3e}"
               f"{np.nanmean(tp[best]):>14.3e}{sec:>9.1f}   {paper if paper else '-'}", flush=True)
-        spread.append((s, *(np.nanstd(x, ddof=1) / np.sqrt(np.count_nonzero(np.isfinite(x))) for x in (sp, tp)),
-                       np.nanmedian(sp), np.nanmedian(tp)))
+        spread.append((s, *(_standard_error(x) for x in (sp, tp)), np.nanmedian(sp), np.nanmedian(tp)))
     # each row's candidates are another sample of scenes: a step between rows is resolved only
     # where it exceeds the rows' standard errors
     print("\nTable 4's all-candidate columns: standard error of each mean, and the medians")
