@@ -356,12 +356,12 @@ def test_more_samples_per_cycle_close_cycles_better(real):
 
 
 def test_samples_beyond_one_pass_go_to_independent_passes_and_the_best_is_kept(real):
-    """With more samples than ``chain_samples``, selection makes several passes over the cycles
+    """With more samples than ``pass_samples``, selection makes several passes over the cycles
     from the same generator and keeps the one whose Eq. 3 errors sum least: its first pass is
-    the single pass of ``chain_samples`` samples, so asking for more never closes worse."""
+    the single pass of ``pass_samples`` samples, so asking for more never closes worse."""
     db, _, paths = real
     scene = _scene(real, THREE_PLAYABLE)
-    config = SynthesisConfig(chain_samples=200)
+    config = SynthesisConfig(pass_samples=200)
     _, cas = pruned_cascade(scene, db, paths, config)
     gains = []
     for i in range(6):
@@ -382,8 +382,8 @@ def test_samples_beyond_one_pass_go_to_independent_passes_and_the_best_is_kept(r
     sel = select_motions(cas, np.random.default_rng(9), config, samples=201)
     best = a if a.closure[:, 0].sum() <= b.closure[:, 0].sum() else b
     np.testing.assert_array_equal(sel.node_choice, best.node_choice)
-    with pytest.raises(ValueError, match="chain_samples"):
-        SynthesisConfig(chain_samples=0)
+    with pytest.raises(ValueError, match="pass_samples"):
+        SynthesisConfig(pass_samples=0)
 
 
 def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypatch):
@@ -391,7 +391,7 @@ def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypa
 
     db, _, paths = real
     scene = _scene(real, THREE_PLAYABLE)
-    config = SynthesisConfig(chain_samples=100)
+    config = SynthesisConfig(pass_samples=100)
     _, cas = pruned_cascade(scene, db, paths, config)
     real_pass, calls = synthesis._select_pass, []
 

@@ -72,7 +72,7 @@ what a cycle of 10,000 samples mostly waits for.)  A cycle with no valid sample 
 candidate (:attr:`SynthesisConfig.max_attempts`).  Edges on no cycle (trees) and nodes on no
 cycle are then chosen freely (conditioned on a decided neighbour), and nodes are placed along
 :meth:`~choreo.eventgraph.CycleOrder.placement` from a root at the world origin, time 0.  More
-samples than :attr:`SynthesisConfig.chain_samples` are spread over several such passes over the
+samples than :attr:`SynthesisConfig.pass_samples` are spread over several such passes over the
 cycles and the pass whose Eq. 3 errors sum least is kept (:func:`select_motions`).
 
 Pseudo and bridge nodes (paper §4)
@@ -159,7 +159,7 @@ class SynthesisConfig:
     samples_per_cycle: int = 10_000  # paper §4: "we picked 10,000 random samples for each cycle"
     #: Most samples per cycle one pass of selection draws (a pass visits every cycle in order,
     #: Algorithm 1 lines 4-7).  A larger ``samples_per_cycle`` is spread over
-    #: ``ceil(samples_per_cycle / chain_samples)`` independent passes and the pass whose cycles'
+    #: ``ceil(samples_per_cycle / pass_samples)`` independent passes and the pass whose cycles'
     #: Eq. 3 errors sum least is kept (:func:`select_motions`): one pass plateaus near 10,000
     #: samples, because a cycle visited late whose free path has few choices cannot undo what
     #: earlier cycles decided, however many samples it draws (paper §6: "the improvement plateaus
@@ -167,7 +167,7 @@ class SynthesisConfig:
     #: candidates (Table 4 in ``benchmarks/README.md``): 100,000 samples in one pass, mean
     #: energies 1.84e-8 m^2 and 1.95e-7 s^2 per frame (10,000: 2.09e-8 and 1.79e-7); in 10 passes
     #: of 10,000, 8.89e-9 and 5.21e-8 (seeds 1 and 2: 8.7e-9 and 5.7e-8, 8.2e-9 and 5.4e-8).
-    chain_samples: int = 10_000
+    pass_samples: int = 10_000
     w_angle: float = 1.12  # Eq. 3, m per rad
     w_time: float = 0.38  # Eq. 3, m per s
     formation_spacing: float = 1.2  # m between neighbours of a group single-verb event
@@ -202,9 +202,9 @@ class SynthesisConfig:
     run_editing: bool = True
 
     def __post_init__(self) -> None:
-        if min(self.samples_per_cycle, self.chain_samples, self.max_node_candidates, self.max_attempts) < 1:
-            raise ValueError("SynthesisConfig: samples_per_cycle, chain_samples, max_node_candidates and max_attempts "
-                             f"must be >= 1 (got {self.samples_per_cycle}, {self.chain_samples}, "
+        if min(self.samples_per_cycle, self.pass_samples, self.max_node_candidates, self.max_attempts) < 1:
+            raise ValueError("SynthesisConfig: samples_per_cycle, pass_samples, max_node_candidates and max_attempts "
+                             f"must be >= 1 (got {self.samples_per_cycle}, {self.pass_samples}, "
                              f"{self.max_node_candidates}, {self.max_attempts})")
         if self.pseudo_path_seconds is not None and not self.pseudo_path_seconds > 0:
             raise ValueError(f"SynthesisConfig.pseudo_path_seconds must be None or > 0 s, got {self.pseudo_path_seconds}")
@@ -1224,7 +1224,7 @@ def select_motions(cascade: Cascade, rng: np.random.Generator, config: Synthesis
     pruned.  ``timing`` accumulates ``pruning`` and ``motion_selection`` seconds.
 
     ``samples`` (default ``config.samples_per_cycle``) per cycle are drawn in
-    ``ceil(samples / config.chain_samples)`` passes over the cycles (one when the scene has no
+    ``ceil(samples / config.pass_samples)`` passes over the cycles (one when the scene has no
     cycle), one after the other from ``rng``, as evenly as they divide (the first passes take the
     remainder); the pass with the smallest sum of its cycles' Eq. 3 errors is returned (the
     first on ties).  A pass that finds no valid combination in ``config.max_attempts`` is
@@ -1232,13 +1232,13 @@ def select_motions(cascade: Cascade, rng: np.random.Generator, config: Synthesis
     N = int(samples if samples is not None else config.samples_per_cycle)
     timing = timing if timing is not None else defaultdict(float)
     fm = fm if fm is not None else {k: v.astype(np.float32) for k, v in cascade.constraints.items()}
-    chains = -(-N // config.chain_samples) if cascade.order.cycles else 1
-    if chains == 1:
+    passes = -(-N // config.pass_samples) if cascade.order.cycles else 1
+    if passes == 1:
         return _select_pass(cascade, rng, config, N, timing, fm)
     best, error = None, None
-    for j in range(chains):
+    for j in range(passes):
         try:
-            sel = _select_pass(cascade, rng, config, N // chains + (j < N % chains), timing, fm)
+            sel = _select_pass(cascade, rng, config, N // passes + (j < N % passes), timing, fm)
         except SynthesisError as exc:
             error = exc
             continue
