@@ -140,13 +140,12 @@ def test_sampler_makes_the_reference_choices(real_database, monkeypatch, name):
     db, _, paths = real_database
     config = SynthesisConfig()
     _, cas = pruned_cascade(_scene(real_database, SCENES[name]), db, paths, config)
-    fm = {key: v.astype(np.float32) for key, v in cas.constraints.items()}
     runs = defaultdict(list)
     for label, sampler in (("fast", syn._sample_cycle), ("reference", reference_sample_cycle)):
         monkeypatch.setattr(syn, "_sample_cycle", sampler)
         for seed in range(6):
             rng = np.random.default_rng(np.random.SeedSequence([seed, 99]))
-            runs[label].append((select_motions(cas, rng, config, fm=fm), rng.random()))
+            runs[label].append((select_motions(cas, rng, config), rng.random()))
     for (a, ra), (b, rb) in zip(runs["fast"], runs["reference"]):
         np.testing.assert_array_equal(a.node_choice, b.node_choice)
         np.testing.assert_array_equal(a.path, b.path)

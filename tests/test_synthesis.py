@@ -395,11 +395,11 @@ def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypa
     _, cas = pruned_cascade(scene, db, paths, config)
     real_pass, calls = synthesis._select_pass, []
 
-    def flaky(cascade, rng, cfg, N, timing, fm):
+    def flaky(cascade, rng, cfg, N, timing):
         calls.append(N)
         if len(calls) in fail:
             raise SynthesisError(f"pass {len(calls)} failed")
-        return real_pass(cascade, rng, cfg, N, timing, fm)
+        return real_pass(cascade, rng, cfg, N, timing)
 
     monkeypatch.setattr(synthesis, "_select_pass", flaky)
     fail = {1}
@@ -409,6 +409,48 @@ def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypa
     fail = {1, 2, 3}
     with pytest.raises(SynthesisError, match="pass 3 failed"):
         select_motions(cas, np.random.default_rng(4), config, samples=300)
+
+
+@pytest.mark.parametrize("name", ["three_people", "payback", "tournament"])
+def test_compiled_re_pruning_keeps_exactly_the_arc_consistent_candidates(real, name):
+    """Selection's re-pruning (the compiled AC-3 of ``_fix``) against the numpy one pruning uses:
+    after deciding random nodes of a real cascade (its masks randomly thinned too), the same
+    candidates survive at every node, or both find a node left without any; unchanged masks
+    keep their identity (the sampler's tables are cached by it)."""
+    import choreo.synthesis as synthesis
+
+    db, _, paths = real
+    scene = _scene(real, EXAMPLES / f"{name}.yaml")
+    _, cas = pruned_cascade(scene, db, paths, SynthesisConfig())
+    rng = np.random.default_rng(11)
+    V = cas.graph.n_nodes
+    outcomes = set()
+    for trial in range(80):
+        keep = (1.0, 0.7, 0.3, 0.1)[trial // 20]  # share of each node's candidates kept (its first always)
+        base = [m & (rng.random(len(m)) < keep) | (m & (np.cumsum(m) == 1)) for m in cas.masks]
+        nodes = sorted(rng.choice(V, size=int(rng.integers(1, 4)), replace=False).tolist())
+        choice = np.full(V, -1, np.int64)
+        for n in nodes:
+            choice[n] = rng.choice(np.flatnonzero(base[n]))
+        expected = list(base)
+        for n in nodes:
+            expected[n] = np.zeros_like(base[n])
+            expected[n][choice[n]] = True
+        killer = synthesis._arc_consistency(cas, expected, start=nodes)
+        got = list(base)
+        try:
+            synthesis._fix(cas, got, choice, nodes)
+        except synthesis._Failed:
+            assert killer is not None
+            outcomes.add("emptied")
+            continue
+        assert killer is None
+        outcomes.add("kept")
+        for n in range(V):
+            np.testing.assert_array_equal(got[n], expected[n])
+            if n not in nodes and np.array_equal(got[n], base[n]):
+                assert got[n] is base[n]
+    assert outcomes == {"kept", "emptied"}
 
 
 def test_assembled_trajectories_close_exactly_as_sampled(real):

@@ -18,7 +18,8 @@ Gauss-Newton stopping rule, edits agree with the all-numpy editor to 1.1e-10 m).
   :func:`uniform` (:func:`pcg64_doubles`), its random numbers; :func:`best_sample`, the sample
   of least closure error (numpy's score and argmin, few arctangents);
   :func:`path_rows`, the rows of connecting paths they gather from; :func:`walk_transform`, the
-  winner's walk in double precision.
+  winner's walk in double precision; :func:`arc_consistency`, the re-pruning after each cycle
+  (:func:`choreo.synthesis._fix`).
 * :func:`band_gram`, :func:`group_band`, :func:`band_factor`, :func:`interface_solve`,
   :func:`band_solve`: band Gram matrices, and the block Cholesky factorization of the editor's
   banded systems with its solves (:class:`choreo.editing._BandGram`,
@@ -400,6 +401,84 @@ def best_sample(Rr, ap, Rt, valid, wa, wt):
             if x < best or (x == best and n < arg):
                 best, arg = x, n
     return arg
+
+
+@njit(cache=True, nogil=True)
+def _revise(mask, side_ptr, side_idx, ptr0, o_from, n_from, o_to):
+    """Drop the alive candidates of one side of a constraint that no alive candidate of the other
+    side supports (CSR rows from ``side_ptr[ptr0:]``, columns local to the other node).
+    Returns how many were dropped."""
+    dropped = 0
+    for a in range(n_from):
+        if mask[o_from + a]:
+            supported = False
+            for t in range(side_ptr[ptr0 + a], side_ptr[ptr0 + a + 1]):
+                if mask[o_to + side_idx[t]]:
+                    supported = True
+                    break
+            if not supported:
+                mask[o_from + a] = False
+                dropped += 1
+    return dropped
+
+
+@njit(cache=True, nogil=True)
+def arc_consistency(mask, changed, start, key_x, key_y, node_off, fwd_start, fwd_ptr, fwd_idx, bwd_start, bwd_ptr,
+                    bwd_idx, nb_ptr, nb_key):
+    """AC-3 over the cascade's binary constraints, in place (:func:`choreo.synthesis._fix`).
+
+    ``mask (T,) bool``: every node's candidates end to end (node ``n`` at ``node_off[n]:node_off[n
+    + 1]``); ``changed (V,) bool`` is set for each node that loses candidates; the constraints of
+    the nodes ``start`` are revised first (constraint ids index ``key_x``/``key_y``).  Constraint ``c`` allows candidate ``a`` of
+    ``key_x[c]`` with the candidates ``fwd_idx[fwd_ptr[fwd_start[c] + a]:...]`` of ``key_y[c]``,
+    and ``b`` of ``key_y[c]`` with ``bwd_idx[...]`` of ``key_x[c]`` likewise; ``nb_key[nb_ptr[n]:
+    nb_ptr[n + 1]]`` lists the constraints node ``n`` takes part in.  A revision drops ``x``'s
+    unsupported candidates, then ``y``'s against what is left of ``x``, and queues the other
+    constraints of a node that lost candidates.  Returns the first node left without candidates,
+    or -1.  The masks it ends with are the largest arc-consistent ones (whatever the order), as
+    the numpy version's (:func:`choreo.synthesis._arc_consistency`)."""
+    C, V = key_x.shape[0], node_off.shape[0] - 1
+    count = np.zeros(V, np.int64)
+    for n in range(V):
+        for i in range(node_off[n], node_off[n + 1]):
+            count[n] += mask[i]
+    queued = np.zeros(C, np.bool_)
+    ring = np.empty(C, np.int64)  # each constraint is queued at most once at a time
+    head, size = 0, 0
+    for n in start:
+        for t in range(nb_ptr[n], nb_ptr[n + 1]):
+            c = nb_key[t]
+            if not queued[c]:
+                ring[size] = c
+                queued[c] = True
+                size += 1
+    while size:
+        c = ring[head]
+        head = (head + 1) % C
+        size -= 1
+        queued[c] = False
+        x, y = key_x[c], key_y[c]
+        for side in range(2):
+            if side == 0:
+                node = x
+                d = _revise(mask, fwd_ptr, fwd_idx, fwd_start[c], node_off[x], node_off[x + 1] - node_off[x],
+                            node_off[y])
+            else:
+                node = y
+                d = _revise(mask, bwd_ptr, bwd_idx, bwd_start[c], node_off[y], node_off[y + 1] - node_off[y],
+                            node_off[x])
+            if d:
+                changed[node] = True
+                count[node] -= d
+                if count[node] == 0:
+                    return node
+                for t in range(nb_ptr[node], nb_ptr[node + 1]):
+                    k = nb_key[t]
+                    if k != c and not queued[k]:
+                        ring[(head + size) % C] = k
+                        queued[k] = True
+                        size += 1
+    return -1
 
 
 @njit(cache=True, nogil=True)
@@ -1499,3 +1578,5 @@ def warm_up() -> None:
     one = np.ones(1, i64)
     penetrations(np.zeros((1, 1, 3)), np.zeros(2, i64), np.ones(2, i64), np.zeros((2, 1), i64), np.zeros((2, 1)),
                  np.zeros((2, 2), i64), np.zeros((2, 2), i64), one - 1, one - 1, np.ones(1), np.ones(1), 0.0)
+    z, r2, r3 = np.zeros(1, i64), np.arange(2, dtype=i64), np.arange(3, dtype=i64)
+    arc_consistency(np.ones(2, np.bool_), np.zeros(2, np.bool_), z, z, one, r3, z, r2, z, z, r2, z, r3, np.zeros(2, i64))

@@ -673,6 +673,53 @@ def _arc_consistency(cascade: Cascade, masks: list[np.ndarray], start: Sequence[
     return None
 
 
+class _ArcTables(NamedTuple):
+    """The constraints of a cascade as CSR rows for :func:`choreo.kernels.arc_consistency`
+    (see there); ``keys`` the constraints' node pairs in id order."""
+
+    keys: tuple[tuple[int, int], ...]
+    key_x: np.ndarray
+    key_y: np.ndarray
+    node_off: np.ndarray
+    fwd_start: np.ndarray
+    fwd_ptr: np.ndarray
+    fwd_idx: np.ndarray
+    bwd_start: np.ndarray
+    bwd_ptr: np.ndarray
+    bwd_idx: np.ndarray
+    nb_ptr: np.ndarray
+    nb_key: np.ndarray
+
+
+def _arc_tables(cascade: Cascade) -> _ArcTables:
+    """:class:`_ArcTables` of ``cascade`` (cached on it)."""
+    key = ("arc",)
+    if key not in cascade._sampler_cache:
+        keys = tuple(sorted(cascade.constraints))
+        node_off = np.concatenate([[0], np.cumsum([len(m) for m in cascade.masks])]).astype(np.int64)
+        sides = []
+        for transpose in (False, True):  # x's rows over y's candidates, then y's over x's
+            start, ptrs, idxs, n_ptr, n_idx = [], [], [], 0, 0
+            for xy in keys:
+                M = np.asarray(cascade.constraints[xy], bool)
+                ptr, idx = _csr(M.T if transpose else M)
+                start.append(n_ptr)
+                ptrs.append(ptr + n_idx)
+                idxs.append(idx)
+                n_ptr, n_idx = n_ptr + len(ptr), n_idx + len(idx)
+            sides.append((np.array(start, np.int64), _cat64(ptrs), _cat64(idxs)))
+        of_node = [[c for c, xy in enumerate(keys) if n in xy] for n in range(len(cascade.masks))]
+        nb_ptr = np.concatenate([[0], np.cumsum([len(c) for c in of_node])]).astype(np.int64)
+        cascade._sampler_cache[key] = _ArcTables(
+            keys, np.array([x for x, _ in keys], np.int64), np.array([y for _, y in keys], np.int64), node_off,
+            *sides[0], *sides[1], nb_ptr, np.array([c for cs in of_node for c in cs], np.int64))
+    return cascade._sampler_cache[key]
+
+
+def _cat64(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    return np.concatenate(arrays).astype(np.int64) if len(arrays) else np.zeros(0, np.int64)
+
+
 def _dead_clips(cascade: Cascade, masks: list[np.ndarray]) -> _Killer | None:
     """Drop candidates whose clip has no path at all out along an edge leaving the node, or in
     along an edge entering it (the commonest dead end: a clip the motion graph cannot leave)."""
@@ -1007,7 +1054,7 @@ def prepare_selection(cascade: Cascade) -> None:
                 _pair_table(cascade, st.edge, st.forward)
         chosen[list(cyc.walk.nodes)] = True
     cascade._edge_tables  # the trees' (_path_of)
-    _neighbours(cascade)  # re-pruning's (_arc_consistency)
+    _arc_tables(cascade)  # re-pruning's (_fix)
 
 
 def _node_rows(cascade: Cascade, ci: int) -> list[np.ndarray]:
@@ -1205,20 +1252,29 @@ def _walk_closure(cascade: Cascade, walk, choice: np.ndarray, path: np.ndarray,
     return np.array([float(_score(config, Rr, Rp, dt)), abs(Rp), abs(np.angle(Rr)), abs(dt)])
 
 
-def _fix(cascade: Cascade, masks: list[np.ndarray], choice: np.ndarray, nodes: Sequence[int],
-         fm) -> None:
+def _fix(cascade: Cascade, masks: list[np.ndarray], choice: np.ndarray, nodes: Sequence[int]) -> None:
+    """Decide ``nodes`` (their ``choice``) and re-prune from them: arc consistency, compiled
+    (:func:`choreo.kernels.arc_consistency`; the same masks as :func:`_arc_consistency`).  Only
+    masks that lose candidates are replaced (the sampler caches by a mask's identity)."""
     for n in nodes:
         m = np.zeros_like(masks[n])
         m[choice[n]] = True
         masks[n] = m
-    killer = _arc_consistency(cascade, masks, start=list(nodes), fm=fm)
-    if killer is not None:
+    if not nodes:
+        return
+    t = _arc_tables(cascade)
+    flat = np.concatenate(masks)
+    changed = np.zeros(len(masks), np.bool_)
+    if kernels.arc_consistency(flat, changed, np.asarray(nodes, np.int64), t.key_x, t.key_y, t.node_off,
+                               t.fwd_start, t.fwd_ptr, t.fwd_idx, t.bwd_start, t.bwd_ptr, t.bwd_idx, t.nb_ptr,
+                               t.nb_key) >= 0:
         raise _Failed(-1)
+    for n in np.flatnonzero(changed).tolist():
+        masks[n] = flat[t.node_off[n]:t.node_off[n + 1]]
 
 
 def select_motions(cascade: Cascade, rng: np.random.Generator, config: SynthesisConfig = SynthesisConfig(),
-                   samples: int | None = None, timing: dict[str, float] | None = None,
-                   fm: Mapping[tuple[int, int], np.ndarray] | None = None) -> Selection:
+                   samples: int | None = None, timing: dict[str, float] | None = None) -> Selection:
     """Choose every node's candidate and every edge's path for one candidate scene
     (Algorithm 1, lines 4-7, then trees): see the module docstring.  ``cascade`` should be
     pruned.  ``timing`` accumulates ``pruning`` and ``motion_selection`` seconds.
@@ -1231,14 +1287,13 @@ def select_motions(cascade: Cascade, rng: np.random.Generator, config: Synthesis
     skipped; :class:`SynthesisError` only when every pass fails."""
     N = int(samples if samples is not None else config.samples_per_cycle)
     timing = timing if timing is not None else defaultdict(float)
-    fm = fm if fm is not None else {k: v.astype(np.float32) for k, v in cascade.constraints.items()}
     passes = -(-N // config.pass_samples) if cascade.order.cycles else 1
     if passes == 1:
-        return _select_pass(cascade, rng, config, N, timing, fm)
+        return _select_pass(cascade, rng, config, N, timing)
     best, error = None, None
     for j in range(passes):
         try:
-            sel = _select_pass(cascade, rng, config, N // passes + (j < N % passes), timing, fm)
+            sel = _select_pass(cascade, rng, config, N // passes + (j < N % passes), timing)
         except SynthesisError as exc:
             error = exc
             continue
@@ -1250,7 +1305,7 @@ def select_motions(cascade: Cascade, rng: np.random.Generator, config: Synthesis
 
 
 def _select_pass(cascade: Cascade, rng: np.random.Generator, config: SynthesisConfig, N: int,
-                 timing: dict[str, float], fm: Mapping[tuple[int, int], np.ndarray]) -> Selection:
+                 timing: dict[str, float]) -> Selection:
     """One pass of :func:`select_motions`: ``N`` samples for each cycle in order, then trees."""
     g = cascade.graph
     V, E_ = g.n_nodes, g.n_edges
@@ -1266,7 +1321,7 @@ def _select_pass(cascade: Cascade, rng: np.random.Generator, config: SynthesisCo
                 t0 = time.perf_counter()
                 closure[ci], valid[ci] = _sample_cycle(cascade, ci, choice, path, masks, rng, N, config, timing)
                 t1 = time.perf_counter()
-                _fix(cascade, masks, choice, [n for n in cyc.walk.nodes[:-1] if np.count_nonzero(masks[n]) > 1], fm)
+                _fix(cascade, masks, choice, [n for n in cyc.walk.nodes[:-1] if np.count_nonzero(masks[n]) > 1])
                 t2 = time.perf_counter()
                 timing["motion_selection"] += t1 - t0
                 timing["pruning"] += t2 - t1
@@ -1903,7 +1958,6 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     static_seq, cand_seq = root.spawn(2)
     full, cascade = pruned_cascade(scene, db, paths, config, static_seq, timing)
     eg, order = cascade.graph, cascade.order
-    fm = {k: v.astype(np.float32) for k, v in cascade.constraints.items()}
     V, E_, C = eg.n_nodes, eg.n_edges, len(eg.characters)
     node_choice = np.zeros((n, V), np.int64)
     path = np.zeros((n, E_), np.int64)
@@ -1913,7 +1967,7 @@ def generate(scene: Scene, db, graph, paths, n: int = 1000, seed: int = 0,
     track_t0 = np.zeros((n, C))
     track_origin = np.zeros((n, C, 3))
     offs, dts, lens, metrics = [], [], [], []
-    ctx = _CandidateContext(db, graph, paths, cascade, config, fm, cand_seq)
+    ctx = _CandidateContext(db, graph, paths, cascade, config, cand_seq)
     t0 = time.perf_counter()
     prepare_selection(cascade)  # here, so that forked workers share the tables
     timing["motion_selection"] += time.perf_counter() - t0
@@ -1966,7 +2020,6 @@ class _CandidateContext(NamedTuple):
     paths: Any
     cascade: Cascade
     config: SynthesisConfig
-    fm: dict
     seeds: np.random.SeedSequence  # candidate i draws from its child i (see _candidate)
 
 
@@ -1993,7 +2046,7 @@ def _candidate(ctx: _CandidateContext, i: int) -> _Record:
     parent = ctx.seeds
     rng = np.random.default_rng(np.random.SeedSequence(parent.entropy, spawn_key=parent.spawn_key + (i,),
                                                        pool_size=parent.pool_size))
-    sel = select_motions(ctx.cascade, rng, ctx.config, timing=timing, fm=ctx.fm)
+    sel = select_motions(ctx.cascade, rng, ctx.config, timing=timing)
     cand = assemble_candidate(ctx.db, ctx.graph, ctx.paths, ctx.cascade, sel, ctx.config, timing)
     offs, dts = [], []
     for c, tr in enumerate(cand.tracks):
