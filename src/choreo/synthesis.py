@@ -1351,8 +1351,7 @@ def _choose_trees(cascade: Cascade, choice: np.ndarray, path: np.ndarray, masks:
     for st in steps:
         x, y = st.node_from, st.node_to
         if choice[y] < 0:
-            M = cascade.constraint(x, y) & masks[y][None, :]
-            row = np.flatnonzero(M[choice[x]])
+            row = np.flatnonzero(cascade.constraint(x, y)[choice[x]] & masks[y])
             if len(row) == 0:
                 raise _Failed(-1)
             choice[y] = int(row[rng.integers(0, len(row))])
