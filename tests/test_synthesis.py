@@ -393,7 +393,7 @@ def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypa
     scene = _scene(real, THREE_PLAYABLE)
     config = SynthesisConfig(pass_samples=100)
     _, cas = pruned_cascade(scene, db, paths, config)
-    real_pass, calls = synthesis._select_pass, []
+    real_pass, calls, fail = synthesis._select_pass, [], {1}  # the 1-based passes that fail
 
     def flaky(cascade, rng, cfg, N, timing):
         calls.append(N)
@@ -402,11 +402,10 @@ def test_a_pass_that_fails_is_skipped_and_only_all_failing_raises(real, monkeypa
         return real_pass(cascade, rng, cfg, N, timing)
 
     monkeypatch.setattr(synthesis, "_select_pass", flaky)
-    fail = {1}
     sel = select_motions(cas, np.random.default_rng(4), config, samples=300)
     assert calls == [100, 100, 100] and np.isfinite(sel.closure).all()
     calls.clear()
-    fail = {1, 2, 3}
+    fail.update({2, 3})
     with pytest.raises(SynthesisError, match="pass 3 failed"):
         select_motions(cas, np.random.default_rng(4), config, samples=300)
 

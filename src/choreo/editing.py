@@ -74,7 +74,8 @@ sparse LU and, with no sparse matrices built per iteration, the editor 2-3 times
    (chord steps); iteration stops when a step gains, or its model (a chord step's: the last
    factorization's) promises, less than ``gauss_newton_tolerance`` of the energy.  Steps 1-2
    alone (``gauss_newton_iterations = 0``) ignore how a heading change of ``i`` swings ``j``'s
-   required place (by ``|T_p|`` per radian) and how Eq. 8 parts move; on scenes with partners about 1 m apart their energy is 15-20 % above the optimum.
+   required place (by ``|T_p|`` per radian) and how Eq. 8 parts move; on scenes with partners
+   about 1 m apart their energy is 15-20 % above the optimum.
 
 Temporal energy (per character, coupled by Eq. 7)::
 

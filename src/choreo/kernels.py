@@ -429,10 +429,10 @@ def arc_consistency(mask, changed, start, key_x, key_y, node_off, fwd_start, fwd
 
     ``mask (T,) bool``: every node's candidates end to end (node ``n`` at ``node_off[n]:node_off[n
     + 1]``); ``changed (V,) bool`` is set for each node that loses candidates; the constraints of
-    the nodes ``start`` are revised first (constraint ids index ``key_x``/``key_y``).  Constraint ``c`` allows candidate ``a`` of
-    ``key_x[c]`` with the candidates ``fwd_idx[fwd_ptr[fwd_start[c] + a]:...]`` of ``key_y[c]``,
-    and ``b`` of ``key_y[c]`` with ``bwd_idx[...]`` of ``key_x[c]`` likewise; ``nb_key[nb_ptr[n]:
-    nb_ptr[n + 1]]`` lists the constraints node ``n`` takes part in.  A revision drops ``x``'s
+    the nodes ``start`` are revised first (constraint ids index ``key_x``/``key_y``).  Constraint
+    ``c`` allows candidate ``a`` of ``key_x[c]`` with the candidates ``fwd_idx[fwd_ptr[fwd_start[c]
+    + a]:...]`` of ``key_y[c]``, and ``b`` of ``key_y[c]`` with ``bwd_idx[...]`` of ``key_x[c]``
+    likewise; ``nb_key[nb_ptr[n]:nb_ptr[n + 1]]`` lists the constraints node ``n`` takes part in.  A revision drops ``x``'s
     unsupported candidates, then ``y``'s against what is left of ``x``, and queues the other
     constraints of a node that lost candidates.  Returns the first node left without candidates,
     or -1.  The masks it ends with are the largest arc-consistent ones (whatever the order), as
@@ -458,15 +458,9 @@ def arc_consistency(mask, changed, start, key_x, key_y, node_off, fwd_start, fwd
         size -= 1
         queued[c] = False
         x, y = key_x[c], key_y[c]
-        for side in range(2):
-            if side == 0:
-                node = x
-                d = _revise(mask, fwd_ptr, fwd_idx, fwd_start[c], node_off[x], node_off[x + 1] - node_off[x],
-                            node_off[y])
-            else:
-                node = y
-                d = _revise(mask, bwd_ptr, bwd_idx, bwd_start[c], node_off[y], node_off[y + 1] - node_off[y],
-                            node_off[x])
+        for node, other, ptr, idx, row0 in ((x, y, fwd_ptr, fwd_idx, fwd_start[c]),
+                                             (y, x, bwd_ptr, bwd_idx, bwd_start[c])):
+            d = _revise(mask, ptr, idx, row0, node_off[node], node_off[node + 1] - node_off[node], node_off[other])
             if d:
                 changed[node] = True
                 count[node] -= d

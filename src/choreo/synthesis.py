@@ -368,8 +368,9 @@ class Cascade:
     @cached_property
     def _sampler_cache(self) -> dict[tuple, Any]:
         """The sampler's tables per edge, cycle and walk step (:func:`_edge_rows`, :func:`_node_rows`,
-        :func:`_step_table`), each node's constraints (:func:`_neighbours`) and the (character,
-        node) pairs the walks visit (:func:`track_closure`), built on first use."""
+        :func:`_step_table`), each node's constraints (:func:`_neighbours`), the constraints' CSR
+        rows for re-pruning (:func:`_arc_tables`) and the (character, node) pairs the walks visit
+        (:func:`track_closure`), built on first use."""
         return {}
 
     @cached_property
@@ -675,9 +676,8 @@ def _arc_consistency(cascade: Cascade, masks: list[np.ndarray], start: Sequence[
 
 class _ArcTables(NamedTuple):
     """The constraints of a cascade as CSR rows for :func:`choreo.kernels.arc_consistency`
-    (see there); ``keys`` the constraints' node pairs in id order."""
+    (see there); constraint ids number the node pairs in sorted order."""
 
-    keys: tuple[tuple[int, int], ...]
     key_x: np.ndarray
     key_y: np.ndarray
     node_off: np.ndarray
@@ -708,10 +708,11 @@ def _arc_tables(cascade: Cascade) -> _ArcTables:
                 idxs.append(idx)
                 n_ptr, n_idx = n_ptr + len(ptr), n_idx + len(idx)
             sides.append((np.array(start, np.int64), _cat64(ptrs), _cat64(idxs)))
-        of_node = [[c for c, xy in enumerate(keys) if n in xy] for n in range(len(cascade.masks))]
+        nb, ids = _neighbours(cascade), {xy: c for c, xy in enumerate(keys)}
+        of_node = [[ids[xy] for xy in nb.get(n, ())] for n in range(len(cascade.masks))]
         nb_ptr = np.concatenate([[0], np.cumsum([len(c) for c in of_node])]).astype(np.int64)
         cascade._sampler_cache[key] = _ArcTables(
-            keys, np.array([x for x, _ in keys], np.int64), np.array([y for _, y in keys], np.int64), node_off,
+            np.array([x for x, _ in keys], np.int64), np.array([y for _, y in keys], np.int64), node_off,
             *sides[0], *sides[1], nb_ptr, np.array([c for cs in of_node for c in cs], np.int64))
     return cascade._sampler_cache[key]
 
